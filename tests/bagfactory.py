@@ -119,7 +119,7 @@ def write_run_bag(path, siad: str | None = "isotensoid", *, seed: int = 0, t_end
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from siad_sim_nodes import topics as T
+    from siad_sim_nodes.interface import topics as T
     from siad_sim_nodes.core import CaseConfig, run_case
     from siad_sim_nodes.core.damping import PitchDampingModel
 

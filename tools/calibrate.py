@@ -10,7 +10,6 @@ prints a score card; it changes nothing on disk.
 
 from __future__ import annotations
 
-import copy
 import math
 import sys
 from pathlib import Path

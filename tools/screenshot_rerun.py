@@ -269,16 +269,8 @@ def capture(url: str, out: Path | None = None, *, timeout: float = 120.0, settle
 # --- siad-sim replay --web ------------------------------------------------------------------------
 
 def replay_command() -> list[str]:
-    """`siad-sim` if its parser has `replay`, else the stand-alone visualization CLI."""
-    try:
-        from siad_sim_nodes import cli
-        parser = cli.build_parser()
-        subparsers = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
-        if "replay" in subparsers.choices:
-            return [sys.executable, "-m", "siad_sim_nodes.cli", "replay"]
-    except Exception:
-        pass
-    return [sys.executable, "-m", "siad_sim_nodes.cli_visualization", "replay"]
+    """`siad-sim replay` as a command."""
+    return [sys.executable, "-m", "siad_sim_nodes.cli", "replay"]
 
 
 def free_port() -> int:

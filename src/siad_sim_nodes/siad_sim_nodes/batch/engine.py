@@ -60,7 +60,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.damping import PitchDampingModel
-from ..core.errors import ConfigurationError, IntegrationError
+from ..errors import ConfigurationError, IntegrationError
 from ..core.metrics import value_at
 from ..core.simulation import CaseConfig
 from .trajectory import group_key, integrate_group

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 import os
 
-from .errors import UsageError
+from ..errors import UsageError
 
 ENGINES = ("batch", "reference")
 CASE_LOG_ENV = "SIAD_SIM_CASE_LOG"  # if set: every computed case key is appended to this file
@@ -129,7 +129,7 @@ def _run_dask(tasks, engine, scheduler, client):
     futures = []
     try:
         import distributed
-        from ..core.errors import SiadSimError
+        from ..errors import SiadSimError
         futures = [client.submit(run_chunk, engine, task, pure=False) for task in tasks]
         try:
             for future in distributed.as_completed(futures, loop=client.loop):

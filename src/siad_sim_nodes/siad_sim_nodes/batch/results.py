@@ -29,7 +29,7 @@ import math
 import os
 from dataclasses import asdict
 
-from .errors import UsageError
+from ..errors import UsageError
 
 
 def case_key(config, engine: str, extra: dict | None = None) -> str:

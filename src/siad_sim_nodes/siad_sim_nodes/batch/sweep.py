@@ -5,8 +5,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from .errors import UsageError
-from ..sweeps import sweep_cases
+from ..errors import UsageError
+from .cases import sweep_cases
 from .executor import auto_jobs, cluster_workers, connect, run_tasks, split
 from .results import ResultFile, case_key
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.atmosphere import GAMMA, GAS_CONSTANT, GlennMarsAtmosphere, make_atmosphere
-from ..core.errors import ConfigurationError, IntegrationError
+from ..errors import ConfigurationError, IntegrationError
 from ..core.planet import MARS
 from ..core.simulation import CaseConfig, build_vehicle
 from ..core.vehicle import Vehicle

@@ -8,12 +8,12 @@
 matplotlib is used only here (report.py), never in core/.
 """
 
-from .dispersions import Dispersions, Distribution
+from ..config.dispersions import Dispersions, Distribution
 from .engine import (RESULT_COLUMNS, CampaignResult, CommandRecord, RunObservation, evaluate,
                      observation_from_records, run_campaign, simulate)
 from .report import read_csv, summarize, write_report
-from .requirements import Requirements
-from .scenario import RunSpec, Scenario, load_scenario, scenario_from_dict
+from ..config.requirements import Requirements
+from ..config.scenario import RunSpec, Scenario, load_scenario, scenario_from_dict
 
 __all__ = ["CampaignResult", "CommandRecord", "Dispersions", "Distribution", "RESULT_COLUMNS",
            "Requirements", "RunObservation", "RunSpec", "Scenario", "evaluate", "load_scenario",

@@ -26,11 +26,11 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 
-from ..core.errors import SiadSimError
+from ..errors import SiadSimError
 from ..core.sensors import AirDataSensor
 from ..core.stepper import StepSimulation
 from ..flight_software import CommandType, DeployStateMachine
-from .scenario import RunSpec, Scenario
+from ..config.scenario import RunSpec, Scenario
 
 DEG = math.pi / 180.0
 

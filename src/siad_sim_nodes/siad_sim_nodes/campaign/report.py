@@ -24,7 +24,7 @@ import os
 from collections import Counter
 from pathlib import Path
 
-from ..core.errors import ConfigurationError
+from ..errors import ConfigurationError
 from .engine import RESULT_COLUMNS, CampaignResult
 
 PLOTS = {"mach_hist": "chute_mach_hist.png", "alpha_hist": "chute_alpha_hist.png",

@@ -7,7 +7,7 @@ case end to end) and validation (Cauchy-Euler, Eqs. 10-14).
 """
 
 from .damping import DampingParameterization
-from .errors import ConfigurationError, IntegrationError, SiadSimError, TableError
+from ..errors import ConfigurationError, IntegrationError, SiadSimError, TableError
 from .simulation import CaseConfig, CaseResult, InitialState, run_case
 from .trajectory import EndConditions
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigurationError
+from ..errors import ConfigurationError
 from .tables import GridTable, data_path, load_grid_table
 
 CMQ_TABLE_FILE = "msl_composite_cmq.csv"

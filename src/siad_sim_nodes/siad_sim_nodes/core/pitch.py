@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import IntegrationError
+from ..errors import IntegrationError
 
 RTOL = 1e-6
 ATOL = 1e-12

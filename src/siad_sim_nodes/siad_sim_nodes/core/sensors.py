@@ -48,7 +48,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from .errors import ConfigurationError
+from ..errors import ConfigurationError
 
 CHANNELS = ("mach", "alpha")
 """Channel names, in the order of their random streams."""

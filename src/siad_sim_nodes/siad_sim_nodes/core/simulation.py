@@ -16,7 +16,7 @@ import numpy as np
 
 from .atmosphere import make_atmosphere
 from .damping import DampingParameterization
-from .errors import ConfigurationError
+from ..errors import ConfigurationError
 from .metrics import running_peak, value_at
 from .pitch import DEG, PitchNodes, PitchSolution, harmonic_envelope, integrate_pitch, pitch_terms
 from .trajectory import (EndConditions, MachTrigger, TrajectoryHistory, TrajectoryState,

@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 
 from .atmosphere import make_atmosphere
-from .errors import IntegrationError
+from ..errors import IntegrationError
 from .pitch import DEG, PitchSegmentIntegrator, harmonic_envelope, pitch_terms
 from .simulation import CaseConfig, build_vehicle, initial_trajectory_state
 from .trajectory import TrajectoryState, euler_step, flight_condition

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import TableError
+from ..errors import TableError
 
 DATA_PACKAGE = "siad_sim_nodes.data"
 

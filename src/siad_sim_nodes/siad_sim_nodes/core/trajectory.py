@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .planet import MARS, Planet
-from .errors import ConfigurationError, IntegrationError
+from ..errors import ConfigurationError, IntegrationError
 from .vehicle import AeroArrays, Vehicle, inflation_fraction
 
 

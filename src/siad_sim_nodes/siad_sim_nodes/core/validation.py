@@ -34,7 +34,7 @@ import numpy as np
 from .aerodynamics import StaticAeroTable
 from .atmosphere import ConstantAtmosphere
 from .damping import PitchDampingModel
-from .errors import ConfigurationError
+from ..errors import ConfigurationError
 from .pitch import DEG, PitchNodes, integrate_pitch, pitch_terms
 from .planet import FLAT_NO_GRAVITY
 from .trajectory import EndConditions, TrajectoryState, integrate_trajectory

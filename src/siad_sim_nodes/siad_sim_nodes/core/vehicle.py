@@ -34,7 +34,7 @@ import numpy as np
 
 from .aerodynamics import StaticAeroTable
 from .damping import DampingParameterization, PitchDampingModel
-from .errors import ConfigurationError
+from ..errors import ConfigurationError
 
 CONFIG_AEROSHELL, CONFIG_INFLATING, CONFIG_SIAD = 0, 1, 2
 

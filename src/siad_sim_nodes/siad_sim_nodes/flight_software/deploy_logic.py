@@ -131,7 +131,7 @@ from collections import deque
 from dataclasses import asdict, dataclass, fields
 from enum import Enum, IntEnum
 
-from ..core.errors import ConfigurationError
+from ..errors import ConfigurationError
 from ..core.sensors import rate_steps
 
 DEG = math.pi / 180.0

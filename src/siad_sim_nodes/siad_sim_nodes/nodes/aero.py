@@ -12,19 +12,17 @@ tick before k, with every command that status announces.
 
 from __future__ import annotations
 
-import math
 
-import numpy as np
 
 from siad_msgs.msg import (AeroCoefficients, DeployCommand, DeployLogicStatus, PitchState,
                            TrajectoryState, VehicleEvent)
 
-from .. import topics
+from ..interface import topics
 from ..core.damping import DampingParameterization
-from ..core.errors import ConfigurationError
+from ..errors import ConfigurationError
 from ..core.pitch import DEG
 from ..core.vehicle import CONFIG_SIAD, Vehicle, inflation_fraction
-from ..ros_support import LockstepNode, ParameterError, declare, finite, run_nodes, to_stamp
+from .lockstep import LockstepNode, ParameterError, declare, finite, run_nodes, to_stamp
 
 NAN = float("nan")
 

@@ -16,9 +16,9 @@ import numpy as np
 
 from siad_msgs.msg import AeroCoefficients, PitchState, TrajectoryState, VehicleEvent
 
-from .. import topics
+from ..interface import topics
 from ..core.pitch import ATOL, DEG, RTOL, PitchSegmentIntegrator, harmonic_envelope, pitch_terms
-from ..ros_support import LockstepNode, declare, finite, run_nodes, to_stamp
+from .lockstep import LockstepNode, declare, finite, run_nodes, to_stamp
 
 
 class AttitudeNode(LockstepNode):

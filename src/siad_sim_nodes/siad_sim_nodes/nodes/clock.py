@@ -15,8 +15,8 @@ import time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import StepAck, VehicleEvent
 
-from .. import topics
-from ..ros_support import (ACK_TOPICS, READY_STEP, LockstepNode, ack_from_cdr, declare, finite,
+from ..interface import topics
+from .lockstep import (ACK_TOPICS, READY_STEP, LockstepNode, ack_from_cdr, declare, finite,
                            run_nodes, to_stamp)
 
 EXIT_TIMEOUT = 3

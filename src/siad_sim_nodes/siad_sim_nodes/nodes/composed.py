@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import sys
 
-from ..ros_support import run_nodes
+from .lockstep import run_nodes
 
 
 def node_classes():

@@ -18,11 +18,11 @@ from dataclasses import fields
 from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import AirData, DeployCommand, DeployLogicStatus
 
-from .. import topics
-from ..core.errors import ConfigurationError
+from ..interface import topics
+from ..errors import ConfigurationError
 from ..core.sensors import SensedAirData
 from ..flight_software.deploy_logic import CommandType, DeployLogicParameters, DeployStateMachine
-from ..ros_support import LockstepNode, ParameterError, from_stamp, run_nodes, step_of, to_stamp
+from .lockstep import LockstepNode, ParameterError, from_stamp, run_nodes, step_of, to_stamp
 
 COMMAND_CODES = {CommandType.SIAD_DEPLOY: DeployCommand.SIAD_DEPLOY,
                  CommandType.PARACHUTE_DEPLOY: DeployCommand.PARACHUTE_DEPLOY}

@@ -58,10 +58,10 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from .. import topics
-from ..core.errors import ConfigurationError
+from ..interface import topics
+from ..errors import ConfigurationError
 from ..recording.bag import BagWriter, qos_dict, stamp_ns
-from ..ros_support import message_class, qos_for
+from .lockstep import message_class, qos_for
 
 STATUS_PERIOD_S = 0.2
 """Wall seconds between RecorderStatus messages."""

@@ -39,8 +39,8 @@ import sys
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from .. import topics
-from ..ros_support import ParameterError, declare, finite, qos_for
+from ..interface import topics
+from .lockstep import ParameterError, declare, finite, qos_for
 
 NODE_NAME = "siad_rerun_bridge"
 

@@ -14,9 +14,9 @@ import struct
 from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import AirData
 
-from .. import topics
-from ..core.errors import ConfigurationError
-from ..ros_support import LockstepNode, ParameterError, declare, from_stamp, run_nodes, step_of
+from ..interface import topics
+from ..errors import ConfigurationError
+from .lockstep import LockstepNode, ParameterError, declare, from_stamp, run_nodes, step_of
 
 _STEP = struct.Struct("<Q")
 

@@ -14,10 +14,10 @@ from __future__ import annotations
 import math
 from siad_msgs.msg import AirData, PitchState, TrajectoryState
 
-from .. import topics
-from ..core.errors import ConfigurationError
+from ..interface import topics
+from ..errors import ConfigurationError
 from ..core.sensors import CHANNELS, AirDataSensor, SensorConfig
-from ..ros_support import LockstepNode, ParameterError, declare, run_nodes, to_stamp
+from .lockstep import LockstepNode, ParameterError, run_nodes, to_stamp
 
 
 def declare_sensor_config(node, dt: float) -> SensorConfig:

@@ -14,12 +14,12 @@ import math
 from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import AeroCoefficients, TrajectoryState, VehicleEvent
 
-from .. import topics
+from ..interface import topics
 from ..core.atmosphere import make_atmosphere
-from ..core.errors import ConfigurationError
+from ..errors import ConfigurationError
 from ..core.simulation import CaseConfig, InitialState, initial_trajectory_state
 from ..core.trajectory import EndConditions, TrajectoryState as CoreState, euler_step, flight_condition
-from ..ros_support import LockstepNode, ParameterError, declare, finite, from_stamp, run_nodes, step_of, to_stamp
+from .lockstep import LockstepNode, ParameterError, declare, finite, from_stamp, run_nodes, step_of, to_stamp
 
 
 class TrajectoryNode(LockstepNode):

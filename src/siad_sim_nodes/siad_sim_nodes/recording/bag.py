@@ -47,8 +47,8 @@ from mcap.records import Channel, Chunk, Header, Message, Schema
 from mcap.stream_reader import CRCValidationError, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
-from .. import topics as topic_names
-from ..core.errors import ConfigurationError
+from ..interface import topics as topic_names
+from ..errors import ConfigurationError
 
 METADATA_FILE = "metadata.yaml"
 METADATA_VERSION = 9

@@ -27,7 +27,7 @@ import math
 import re
 from dataclasses import dataclass, field
 
-from .. import topics
+from ..interface import topics
 from .bag import BagReader, open_bag
 
 ALPHA_TOLERANCE_RAD = 1e-9

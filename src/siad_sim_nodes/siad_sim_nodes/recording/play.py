@@ -23,7 +23,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from .. import topics
+from ..interface import topics
 from .bag import BagError, BagReader, type_description_hash
 
 DEFAULT_EXCLUDED = (topics.CLOCK, topics.STEP_ACK)
@@ -88,7 +88,7 @@ def play(reader: BagReader, chosen: list[str], rate: float, wait_s: float,
     from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
 
-    from ..ros_support import message_class, qos_for
+    from ..nodes.lockstep import message_class, qos_for
 
     report = PlayReport(counts={t: 0 for t in chosen})
     total = sum(reader.topics[t].message_count for t in chosen)

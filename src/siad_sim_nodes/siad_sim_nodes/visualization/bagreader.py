@@ -19,8 +19,8 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .. import topics as T
-from ..core.errors import ConfigurationError
+from ..interface import topics as T
+from ..errors import ConfigurationError
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 ACCEPTED = "accepted is a rosbag2 folder (metadata.yaml + .mcap) or an .mcap file written by siad-sim"

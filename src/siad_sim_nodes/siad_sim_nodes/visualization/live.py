@@ -18,7 +18,7 @@ import uuid
 
 from . import series as S
 from .blueprint import default_blueprint
-from ..core.errors import ConfigurationError
+from ..errors import ConfigurationError
 from .replay import check_display, grpc_url, new_recording, spawn_viewer
 
 NO_VIEWER = ("", "none")

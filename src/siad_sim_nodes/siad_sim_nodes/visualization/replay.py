@@ -21,7 +21,6 @@ import shutil
 import signal
 import socket
 import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -29,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import quote
 
-from ..core.errors import ConfigurationError, SiadSimError
+from ..errors import ConfigurationError, SiadSimError
 from . import series as S
 from .bagreader import Bag, BagError, iter_messages, open_bag
 from .blueprint import default_blueprint
@@ -49,7 +48,7 @@ class ReplayResult:
 
     @property
     def alpha_samples(self) -> int:
-        from .. import topics as T
+        from ..interface import topics as T
         return self.counts.get(T.PITCH, 0)
 
 

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from .. import topics as T
+from ..interface import topics as T
 
 TIMELINE = "sim_time"
 APPLICATION_ID = "siad-sim"

@@ -1,0 +1,53 @@
+"""The `siad-sim` command line: `python -m siad_sim_nodes --help` lists the commands.
+
+Every error in the user's input ends with exit status 2 and one line on stderr naming the
+option (or file and key) and what is accepted; no traceback. Set SIAD_SIM_DEBUG=1 to see
+tracebacks of unexpected errors. The sub-commands live in their own modules, each with an
+`add_commands(sub)`; nothing below the command line imports this package (a test checks).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from ..errors import ConfigurationError, IntegrationError, SiadSimError
+from . import batch, campaign, case, recording, run, visualization
+from .args import OneLineParser
+
+COMMAND_MODULES = (case, run, batch, recording, visualization, campaign)
+
+
+def build_parser() -> OneLineParser:
+    parser = OneLineParser(prog="siad-sim", description=(
+        "Flight-software-in-the-loop simulator of SIAD-augmented Mars entry pitch oscillation."))
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    sub.required = True
+    for module in COMMAND_MODULES:
+        module.add_commands(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.handler(args)
+    except ConfigurationError as exc:
+        sys.stderr.write(f"siad-sim {args.command}: error: {exc}\n")
+        return 2
+    except IntegrationError as exc:
+        sys.stderr.write(f"siad-sim {args.command}: integration failed: {exc}\n")
+        return 1
+    except SiadSimError as exc:
+        sys.stderr.write(f"siad-sim {args.command}: error: {exc}\n")
+        return 1
+    except KeyboardInterrupt:
+        sys.stderr.write(f"siad-sim {args.command}: interrupted\n")
+        return 130
+    except Exception as exc:  # last resort: one line, never a traceback unless debugging
+        if os.environ.get("SIAD_SIM_DEBUG"):
+            raise
+        sys.stderr.write(f"siad-sim {args.command}: internal error: {type(exc).__name__}: {exc} "
+                         "(set SIAD_SIM_DEBUG=1 for a traceback)\n")
+        return 1

@@ -1,0 +1,59 @@
+"""`siad-sim campaign SCENARIO.yaml --runs N [--jobs J] [--graph] [--out DIR]`.
+
+Bad input (unknown keys, impossible ranges, a missing policy, unreadable files) exits with
+status 2 and one line naming the key.
+
+--graph: each run goes through the full ROS 2 graph (graph.runner.run_campaign_case, a
+RunSpec -> campaign.RunObservation function imported only then, so the default in-process
+engine never imports ROS). Each graph run picks its own ROS domain, so --jobs > 1 works.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from ..errors import ConfigurationError
+from .args import positive_int
+
+def add_commands(subparsers) -> None:
+    """Add `campaign` to siad-sim's sub-parsers (parser_class OneLineParser)."""
+    campaign = subparsers.add_parser(
+        "campaign", help="Monte Carlo campaign of a scenario over seeds and dispersions")
+    campaign.add_argument("scenario", metavar="SCENARIO.yaml", help="scenario file (scenarios/README.md)")
+    campaign.add_argument("--runs", type=positive_int("a number of runs"), default=100, metavar="N",
+                          help="number of runs (default 100)")
+    campaign.add_argument("--jobs", type=positive_int("a number of processes", allow_zero=True),
+                          default=1, metavar="J", help="worker processes (default 1; 0 = one per CPU)")
+    campaign.add_argument("--graph", action="store_true",
+                          help="run each case through the full ROS 2 graph instead of in-process")
+    campaign.add_argument("--out", default=None, metavar="DIR",
+                          help="report folder (default campaigns/<scenario name>)")
+    campaign.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    campaign.set_defaults(handler=cmd_campaign)
+
+
+def cmd_campaign(args) -> int:
+    from ..campaign import load_scenario, run_campaign, write_report
+    from ..campaign.engine import default_jobs, simulate
+    from ..progress import ProgressBar
+    from ..campaign.report import default_out_dir
+
+    scenario = load_scenario(args.scenario)
+    if scenario.requirements is None:
+        raise ConfigurationError(f"requirements: missing in {args.scenario}; a campaign needs a "
+                                 "requirements section (inline or a file name)")
+    if args.graph:  # the graph needs rclpy, whose libraries must be on LD_LIBRARY_PATH at start
+        from ..graph.rosenv import ensure_ros_environment
+        ensure_ros_environment(sys.argv[1:])
+    if args.graph:
+        from ..graph.runner import run_campaign_case
+        runner, engine = run_campaign_case, "ros-graph"
+    else:
+        runner, engine = simulate, "in-process"
+    jobs = default_jobs() if args.jobs == 0 else args.jobs
+    out = args.out or default_out_dir(args.scenario)
+    progress = None if args.no_progress else ProgressBar(args.runs, f"campaign {scenario.name}")
+    result = run_campaign(scenario, args.runs, jobs, runner=runner, engine=engine, progress=progress)
+    write_report(result, out)
+    print(f"{result.summary_line()}; report in {out}")
+    return 0

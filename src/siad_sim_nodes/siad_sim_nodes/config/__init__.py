@@ -1,0 +1,1 @@
+"""Scenario files and run parameters: loading, validation, dispersions and requirements."""

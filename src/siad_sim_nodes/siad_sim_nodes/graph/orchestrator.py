@@ -1,0 +1,455 @@
+"""`siad-sim run`: starts the node graph, flies one run in lockstep, and stops it cleanly.
+
+There is no `ros2 launch` here, so this module does its job:
+- Processes. The flight software under test (deploy logic) and the recorder
+  always run in their own OS processes. The simulation nodes (clock,
+  trajectory, aero, attitude, sensors) run composed in one process by default
+  (separate nodes, one executor), or each in its own with process_per_node.
+- Isolation. Each run gets a ROS domain no other siad-sim run on this machine
+  holds (a lock file per domain), with localhost-only discovery.
+- Start. Every node announces READY once its publishers matched the expected
+  subscribers (the topology below); the clock starts sim time after that.
+- Faults. A process that exits early, or a node that stops acknowledging steps
+  (the clock's ack_timeout_s), stops the run: the summary names the node,
+  the exit status is 1, and the recording up to the fault is kept. Ctrl-C
+  (SIGINT/SIGTERM) stops the run the same way with exit status 130. Children
+  get PR_SET_PDEATHSIG, so none outlives this process.
+- End. The recorder is stopped only after it has received every message the
+  publishers report having sent; then DIR/summary.json is written.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from ..interface import topics
+from ..errors import ConfigurationError, SiadSimError
+
+SIM_NODES = ("clock", "trajectory", "aero", "attitude", "sensors")
+NODE_NAMES = {"clock": "siad_clock", "trajectory": "siad_trajectory", "aero": "siad_aero",
+              "attitude": "siad_attitude", "sensors": "siad_sensors",
+              "deploy_logic": "siad_deploy_logic", "recorder": "siad_recorder",
+              "rerun_bridge": "siad_rerun_bridge", "sensor_replay": "siad_sensors"}
+PARTICIPANTS = ("trajectory", "aero", "attitude", "sensors", "deploy_logic")
+SUBSCRIBERS = {
+    # topic: nodes that subscribe to it (the recorder records every topic; see topics.TYPES;
+    # the clock reads acknowledgements from the data topics of ros_support.ACK_TOPICS)
+    topics.CLOCK: ("trajectory", "deploy_logic"),
+    topics.TRAJECTORY: ("aero", "attitude", "sensors"),
+    topics.AERO: ("trajectory", "attitude", "clock"),
+    topics.PITCH: ("aero", "sensors", "clock"),
+    topics.AIR_DATA: ("deploy_logic", "clock"),
+    topics.DEPLOY_COMMAND: ("aero",),
+    topics.DEPLOY_STATUS: ("aero", "clock"),
+    topics.VEHICLE_EVENTS: ("supervisor",),
+    topics.STEP_ACK: ("clock",),
+}
+REPLAY_SUBSCRIBERS = {
+    # --replay-sensors: only the clock, the recorded sensor stream and the deploy logic
+    topics.CLOCK: ("sensor_replay", "deploy_logic"),
+    topics.AIR_DATA: ("deploy_logic", "clock"),
+    topics.DEPLOY_COMMAND: (),
+    topics.DEPLOY_STATUS: ("clock",),
+    topics.VEHICLE_EVENTS: ("supervisor",),
+    topics.STEP_ACK: ("clock",),
+}
+DOMAIN_RANGE = range(50, 102)
+"""Domains of automatic runs. ROS 2 advises 0-101 on Linux (higher ids map to UDP ports in the
+ephemeral range); 1-49 are left to tests and users that pin a domain (--ros-domain)."""
+
+
+@dataclass
+class RunOptions:
+    out_dir: Path
+    process_per_node: bool = False
+    rerun: str | None = None  # None, "spawn" or a gRPC address for the live viewer
+    write_rrd: bool = True
+    ack_timeout_s: float = 2.0
+    recorder_flush_s: float = 1.0
+    quiet: bool = False
+    ros_domain: int | None = None  # None: the first free one in DOMAIN_RANGE
+    replay_sensors: str | None = None  # a recording whose AirData feeds the deploy logic
+    extra_env: dict = field(default_factory=dict)
+
+
+def node_parameters(spec, options: RunOptions, stats_dir: Path, bag_dir: Path) -> dict:
+    """The ros__parameters of every node for this run (a standard ROS 2 params file)."""
+    case, sensors, logic = spec.case, spec.sensors, spec.deploy
+    rate = 1.0 / case.dt
+    topology = REPLAY_SUBSCRIBERS if options.replay_sensors else SUBSCRIBERS
+    subscribers = {t: len(s) + 1 for t, s in topology.items()}  # + the recorder
+    if options.rerun:
+        for t in BRIDGE_TOPICS:
+            subscribers[t] += 1
+    expected = [f"{t}={n}" for t, n in subscribers.items()]
+
+    def common(name):
+        return {"rate_hz": rate, "expected_subscribers": list(expected),
+                "stats_file": str(stats_dir / f"{name}.json")}
+
+    damping = case.damping
+    params = {
+        "siad_clock": {**common("clock"), "participants": [NODE_NAMES[p] for p in PARTICIPANTS],
+                       "ack_timeout_s": options.ack_timeout_s},
+        "siad_trajectory": {**common("trajectory"),
+                            "initial_mach": case.initial.mach, "initial_altitude": case.initial.altitude,
+                            "initial_flight_path_angle_deg": case.initial.flight_path_angle_deg,
+                            "mach_floor": case.end.mach_floor, "min_altitude": case.end.min_altitude,
+                            "max_time": case.end.max_time, "parachute_margin_s": spec.chute_margin_s,
+                            "atmosphere": case.atmosphere, "density_scale": case.density_scale,
+                            "atmosphere_table": case.atmosphere_table or ""},
+        "siad_aero": {**common("aero"), "siad": case.siad or "none",
+                      "cmq_max_enabled": damping.cmq_max is not None,
+                      "cmq_max": damping.cmq_max if damping.cmq_max is not None else 2.7,
+                      "cmq_scale": damping.scale, "cmq_delta_mach": damping.delta_mach,
+                      "cmq_delta_alpha_deg": damping.delta_alpha_deg,
+                      "inflation_duration": case.inflation_duration,
+                      "initial_alpha_deg": case.initial.alpha_deg},
+        "siad_attitude": {**common("attitude"), "initial_alpha_deg": case.initial.alpha_deg,
+                          "initial_alpha_dot_deg": case.initial.alpha_dot_deg,
+                          "alpha_limit_deg": case.alpha_limit_deg},
+        "siad_sensors": {**common("sensors"), **_ros_values(sensors.to_parameters(), drop=("dt",))},
+        "siad_deploy_logic": {**common("deploy_logic"), "use_sim_time": True,
+                              **_ros_values(logic.to_parameters(), drop=("physics_dt",))},
+        "siad_recorder": {"output_dir": str(bag_dir), "flush_interval_s": options.recorder_flush_s},
+    }
+    if options.rerun:
+        params["siad_rerun_bridge"] = {"viewer": options.rerun}
+    if options.replay_sensors:
+        params["siad_clock"]["participants"] = ["siad_sensors", "siad_deploy_logic"]
+        params["siad_sensors"] = {**common("sensor_replay"), "bag": str(options.replay_sensors)}
+    return {name: {"ros__parameters": values} for name, values in params.items()}
+
+
+def default_parameters() -> dict:
+    """node_parameters of the default scenario without the run-specific paths."""
+    from ..config.scenario import default_scenario
+    spec = default_scenario().nominal()
+    params = node_parameters(spec, RunOptions(out_dir=Path("DIR")), Path("DIR/stats"), Path("DIR/bag"))
+    for values in params.values():
+        values["ros__parameters"].pop("stats_file", None)
+        values["ros__parameters"].pop("output_dir", None)
+    return params
+
+
+BRIDGE_TOPICS = (topics.PITCH, topics.AIR_DATA, topics.TRAJECTORY, topics.AERO,
+                 topics.DEPLOY_COMMAND, topics.VEHICLE_EVENTS, topics.DEPLOY_STATUS)
+
+
+def _ros_values(values: dict, drop=()) -> dict:
+    """Parameter values ROS accepts: no empty arrays (they have no type), no None."""
+    out = {}
+    for key, value in values.items():
+        if key in drop:
+            continue
+        if isinstance(value, list) and not value:
+            value = [""] if key in ("fault_kinds", "fault_channels") else [0.0]
+        if value is None:
+            continue
+        out[key] = value
+    return out
+
+
+class Supervisor:
+    """The orchestrator's own rclpy node: hears vehicle events and the recorder's progress."""
+
+    def __init__(self, domain: int, on_event=None):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.experimental import EventsExecutor
+        from rclpy.node import Node
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+        from siad_msgs.msg import RecorderStatus, VehicleEvent
+
+        from ..nodes.lockstep import qos_for
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node("siad_supervisor", context=self.context, start_parameter_services=False,
+                         enable_rosout=False)
+        self.events = []
+        self.recorder_counts = None
+        self.on_event = on_event
+        self.node.create_subscription(VehicleEvent, topics.VEHICLE_EVENTS, self._event,
+                                      qos_for(topics.VEHICLE_EVENTS))
+        status_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self._status, status_qos)
+        self.executor = EventsExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _event(self, msg):
+        self.events.append(msg)
+        if self.on_event:
+            self.on_event(msg)
+
+    def _status(self, msg):
+        self.recorder_counts = dict(zip(msg.topics, msg.counts))
+
+    def spin(self, seconds: float):
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+class DomainLock:
+    """Holds a ROS domain id for this run: one lock file per domain under /tmp."""
+
+    def __init__(self, wanted: int | None = None):
+        directory = Path("/tmp/siad-sim-domains")
+        directory.mkdir(exist_ok=True)
+        start = os.getpid() % len(DOMAIN_RANGE)
+        candidates = [wanted] if wanted is not None else \
+            [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
+        for domain in candidates:
+            handle = open(directory / f"{domain}.lock", "w")
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                handle.close()
+                continue
+            self.domain, self._handle = domain, handle
+            return
+        if wanted is not None:
+            raise ConfigurationError(f"--ros-domain {wanted}: another siad-sim run holds it; "
+                                     "accepted is a free domain id")
+        raise SiadSimError(f"no free ROS domain in {DOMAIN_RANGE.start}-{DOMAIN_RANGE.stop - 1}")
+
+    def release(self):
+        self._handle.close()
+
+
+def _die_with_parent():
+    """preexec_fn: SIGTERM the child if this process dies, and give it its own process group."""
+    libc = ctypes.CDLL("libc.so.6", use_errno=True)
+    libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    os.setpgrp()
+
+
+@dataclass
+class Child:
+    name: str  # process label
+    nodes: tuple  # node keys it hosts
+    process: subprocess.Popen
+    log: Path
+
+
+class Run:
+    """One run of the graph (see the module docstring)."""
+
+    def __init__(self, spec, options: RunOptions):
+        self.spec, self.options = spec, options
+        self.out = options.out_dir
+        self.children: list[Child] = []
+        self.interrupted = False
+
+    # -- processes ---------------------------------------------------------------------------------
+    def layout(self):
+        if self.options.replay_sensors:
+            return [("sim", ("clock", "sensor_replay")), ("deploy_logic", ("deploy_logic",)),
+                    ("recorder", ("recorder",))]
+        if self.options.process_per_node:
+            groups = [(n, (n,)) for n in SIM_NODES]
+        else:
+            groups = [("sim", SIM_NODES)]
+        groups += [("deploy_logic", ("deploy_logic",)), ("recorder", ("recorder",))]
+        if self.options.rerun:
+            groups.append(("rerun_bridge", ("rerun_bridge",)))
+        return groups
+
+    def command(self, nodes, params_file):
+        python = sys.executable
+        if nodes == ("recorder",):
+            head = [python, "-m", "siad_sim_nodes.nodes.recorder"]
+        elif nodes == ("rerun_bridge",):
+            head = [python, "-m", "siad_sim_nodes.nodes.rerun_bridge"]
+        else:
+            head = [python, "-m", "siad_sim_nodes.nodes.composed", ",".join(nodes)]
+        return head + ["--ros-args", "--params-file", str(params_file), "--log-level", "warn"]
+
+    def start(self, env, params_file):
+        logs = self.out / "logs"
+        logs.mkdir(parents=True, exist_ok=True)
+        # The recorder first, so that it is up before the first publisher is matched.
+        for name, nodes in sorted(self.layout(), key=lambda g: g[0] != "recorder"):
+            log = logs / f"{name}.log"
+            handle = open(log, "w")
+            process = subprocess.Popen(self.command(nodes, params_file), env=env, stdout=handle,
+                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                       preexec_fn=_die_with_parent)
+            handle.close()
+            self.children.append(Child(name, nodes, process, log))
+
+    def child(self, name):
+        return next(c for c in self.children if c.name == name)
+
+    @staticmethod
+    def signal(children, signum):
+        for c in children:
+            if c.process.poll() is None:
+                c.process.send_signal(signum)
+
+    def stop(self, children, signum, grace=5.0):
+        self.signal(children, signum)
+        deadline = time.monotonic() + grace
+        for c in children:
+            try:
+                c.process.wait(timeout=max(0.05, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                c.process.kill()
+                c.process.wait()
+
+    def kill_all(self):
+        for c in self.children:
+            if c.process.poll() is None:
+                c.process.kill()
+        for c in self.children:
+            try:
+                c.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pass
+
+    # -- the run -------------------------------------------------------------------------------------
+    def execute(self) -> dict:
+        self.out.mkdir(parents=True, exist_ok=True)
+        stats_dir, bag_dir = self.out / "stats", self.out / "bag"
+        if bag_dir.exists() and any(bag_dir.iterdir()):
+            raise ConfigurationError(f"--out {self.out}: holds a recording already; accepted is a "
+                                     "new or empty folder")
+        params_file = self.out / "params.yaml"
+        params_file.write_text(yaml.safe_dump(node_parameters(self.spec, self.options, stats_dir, bag_dir),
+                                              sort_keys=False))
+        lock = DomainLock(self.options.ros_domain)
+        env = os.environ.copy()
+        env.update({"ROS_DOMAIN_ID": str(lock.domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                    "PYTHONUNBUFFERED": "1"})
+        env.update(self.options.extra_env)
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        started = time.monotonic()
+        fault = None
+        published = {}
+        stats_dir.mkdir(parents=True, exist_ok=True)
+        handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+        self.supervisor = Supervisor(lock.domain, None if self.options.quiet else self._print_event)
+        try:
+            for s in handlers:
+                signal.signal(s, self._on_signal)
+            self.start(env, params_file)
+            (self.out / "processes.json").write_text(json.dumps(
+                {"ros_domain": lock.domain, "orchestrator": os.getpid(),
+                 "processes": {c.name: {"pid": c.process.pid, "nodes": [NODE_NAMES[n] for n in c.nodes]}
+                               for c in self.children}}, indent=2) + "\n")
+            fault = self.supervise(stats_dir)
+            sim = [c for c in self.children if c.name not in ("recorder", "rerun_bridge")]
+            self.signal(sim, signal.SIGINT)  # phase 1: write stats, keep serving the recorder
+            published = self.published_counts(self.wait_for_stats(stats_dir, sim))
+            self.wait_for_recorder(published, timeout=3.0 if self.interrupted else 20.0)
+            self.stop(sim, signal.SIGTERM)  # phase 2: exit
+            self.stop([c for c in self.children if c.name in ("recorder", "rerun_bridge")],
+                      signal.SIGINT, grace=15.0)
+        finally:
+            self.kill_all()
+            for s, h in handlers.items():
+                signal.signal(s, h)
+            self.events = list(self.supervisor.events)
+            self.supervisor.close()
+            lock.release()
+        summary = self.summarize(stats_dir, bag_dir, published, fault, time.monotonic() - started,
+                                 lock.domain)
+        (self.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        return summary
+
+    def _on_signal(self, signum, frame):
+        self.interrupted = True
+
+    def supervise(self, stats_dir: Path):
+        """Until the clock reports the end of the run; return a fault description or None."""
+        clock_stats = stats_dir / "clock.json"
+        while True:
+            if self.interrupted:
+                return "interrupted (SIGINT/SIGTERM)"
+            if clock_stats.exists():
+                try:
+                    clock = json.loads(clock_stats.read_text())
+                except ValueError:  # being written
+                    clock = {}
+                if clock.get("finished"):
+                    status = clock.get("exit_status", 0)
+                    return None if status == 0 else f"lockstep timeout: {clock.get('fault')}"
+            for c in self.children:
+                status = c.process.poll()
+                if status is not None:
+                    return self.describe_exit(c, status)
+            self.supervisor.spin(0.02)
+
+    def wait_for_stats(self, stats_dir: Path, children, timeout=3.0) -> Path:
+        """Until every node of the living CHILDREN has written its stats (phase 1)."""
+        wanted = [stats_dir / f"{n}.json" for c in children if c.process.poll() is None
+                  for n in c.nodes]
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not all(p.exists() for p in wanted):
+            self.supervisor.spin(0.02)
+        return stats_dir
+
+    def describe_exit(self, child, status):
+        tail = ""
+        try:
+            lines = [l for l in child.log.read_text().splitlines() if l.strip()]
+            tail = lines[-1] if lines else ""
+        except OSError:
+            pass
+        nodes = ", ".join(NODE_NAMES[n] for n in child.nodes)
+        return f"process '{child.name}' ({nodes}) exited with status {status}: {tail}"
+
+    def published_counts(self, stats_dir: Path) -> dict:
+        counts: dict = {}
+        for path in sorted(stats_dir.glob("*.json")):
+            try:
+                stats = json.loads(path.read_text())
+            except (OSError, ValueError):
+                continue
+            for topic, n in stats.get("published", {}).items():
+                counts[topic] = counts.get(topic, 0) + n
+        return counts
+
+    def wait_for_recorder(self, published: dict, timeout=20.0):
+        """Until the recorder's status shows every published message (or timeout)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            received = self.supervisor.recorder_counts
+            if received is not None and all(received.get(t, 0) >= n for t, n in published.items()
+                                            if t in topics.TYPES):
+                return True
+            if self.child("recorder").process.poll() is not None:
+                return False
+            self.supervisor.spin(0.05)
+        return False
+
+    def _print_event(self, msg):
+        from siad_msgs.msg import VehicleEvent
+        names = {VehicleEvent.SIAD_INFLATION_START: "SIAD inflation start",
+                 VehicleEvent.SIAD_INFLATED: "SIAD inflated",
+                 VehicleEvent.PARACHUTE_DEPLOYED: "parachute deployed",
+                 VehicleEvent.RUN_END: "run end",
+                 VehicleEvent.ALPHA_LIMIT_EXCEEDED: "|alpha| limit exceeded"}
+        sys.stderr.write(f"  t = {msg.sim_time:7.2f} s  Mach {msg.true_mach:5.3f}  "
+                         f"{names.get(msg.event, msg.event)}: {msg.detail}\n")
+
+    def summarize(self, stats_dir, bag_dir, published, fault, wall, domain) -> dict:
+        from .summary import build_summary
+        return build_summary(self, stats_dir, bag_dir, published, fault, wall, domain)

@@ -1,0 +1,70 @@
+"""The ROS graph as a campaign engine: one RunSpec through `siad-sim run`'s orchestrator.
+
+`siad-sim campaign --graph` calls run_campaign_case for every run. The graph's
+outcome is rebuilt from what the run left behind: the deploy-logic node's
+commands, state history and faults (its stats file), the truth at each step
+(the recorded trajectory and pitch topics) and the vehicle events, into the
+same RunObservation the in-process engine produces, so both are judged alike.
+Each call picks its own free ROS domain, so --jobs > 1 works.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import struct
+import tempfile
+from pathlib import Path
+
+from ..interface import topics
+from ..campaign.engine import RunObservation, observation_from_records
+
+# Fixed CDR layouts after the 4-byte header and the 8-byte stamp (msgs/README.md):
+_TRAJECTORY = struct.Struct("<Qdd")  # step, time, mach
+_PITCH = struct.Struct("<Qdddd")  # step, alpha, alpha_dot, alpha_deg, alpha_envelope
+
+
+def truth_by_step(bag_dir: Path):
+    """{step: (true Mach, alpha rad, alpha envelope rad)} from a recording."""
+    from ..recording.bag import open_bag
+    bag = open_bag(bag_dir)
+    mach, pitch = {}, {}
+    for message in bag.messages([topics.TRAJECTORY, topics.PITCH]):
+        if message.topic == topics.TRAJECTORY:
+            step, _time, value = _TRAJECTORY.unpack_from(message.data, 12)
+            mach[step] = value
+        else:
+            step, alpha, _rate, _deg, envelope = _PITCH.unpack_from(message.data, 12)
+            pitch[step] = (alpha, envelope)
+    return {k: (mach[k], *pitch[k]) for k in mach if k in pitch}
+
+
+def run_campaign_case(spec, keep_dir: str | None = None) -> RunObservation:
+    from .orchestrator import Run, RunOptions
+    from .rosenv import ros_environment
+    import os
+    os.environ.update(ros_environment())  # child processes need the ROS environment
+    tmp = Path(keep_dir) if keep_dir else Path(tempfile.mkdtemp(prefix="siad-graph-run-"))
+    try:
+        summary = Run(spec, RunOptions(out_dir=tmp / f"run-{spec.index:05d}", quiet=True,
+                                       write_rrd=False)).execute()
+        out = Path(summary["bag"]).parent
+        if summary["status"] != "ok":
+            return RunObservation(end_reason=f"error: {summary['fault']}", engine="ros-graph")
+        stats = json.loads((out / "stats" / "deploy_logic.json").read_text())
+        truth = truth_by_step(out / "bag")
+        chute = [c for c in stats["commands"] if c["command"] == "PARACHUTE_DEPLOY"]
+        end = next(e for e in summary["events"] if e["event"] == "RUN_END")
+        if chute:
+            end_reason, end_step, end_time = "parachute", int(chute[0]["step"]), float(chute[0]["sim_time"])
+        else:
+            end_reason, end_step, end_time = end["detail"], end["step"], end["sim_time_s"]
+        m10 = summary["mach_alpha_10"]
+        if m10 is not None and summary["time_alpha_10_s"] > end_time + 1e-12:
+            m10 = None
+        return observation_from_records(stats["commands"], stats["history"], stats["faults"],
+                                        lambda step: truth[step], end_reason, end_step, end_time,
+                                        m10)
+    finally:
+        if not keep_dir:
+            shutil.rmtree(tmp, ignore_errors=True)

@@ -1,0 +1,326 @@
+"""Shared ROS 2 plumbing of the siad-sim nodes: QoS, stamps, validated parameters, lockstep.
+
+Lockstep protocol (the clock node owns sim time):
+- The clock node publishes /clock for step k (t_k = k dt) only after every
+  participant has acknowledged the steps it owes. A participant acknowledges
+  step k with StepAck(step=k, next_step=n): it has published its outputs of step
+  k and consumed its inputs, and the clock must next wait for it at step n
+  (n = k+1 for physics nodes, the next tick for slower nodes). next_step = 0
+  with step > 0 asks the clock to end the run after step k.
+- To save messages, a data message can stand for the acknowledgement: the
+  clock reads (step, next_step) from the leading fields of the pitch state
+  (attitude), the aero coefficients (aero), the air data (sensors, on its
+  delivery steps) and the deploy-logic status (deploy logic, on its ticks);
+  see ACK_TOPICS. The trajectory node, and the sensors node between
+  deliveries, acknowledge with StepAck.
+- Each node also waits, before processing a step, until the inputs of that step
+  have arrived (DDS orders samples per writer only, not across writers), so the
+  message sequence is the same in every run and in every process layout.
+- Before sim time starts, every node announces READY (StepAck with
+  step = READY_STEP) once each of its publishers has matched the number of
+  subscribers the orchestrator expects on that topic; the clock starts after
+  every participant is READY and its own /clock publisher is matched.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import struct
+import sys
+import time
+from collections import Counter
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from builtin_interfaces.msg import Time as TimeMsg
+from siad_msgs.msg import StepAck
+
+from ..errors import ParameterError
+from ..interface import topics
+
+READY_STEP = 2 ** 64 - 1
+"""StepAck.step value meaning: this node is connected and ready for step 0."""
+
+ACK_TOPICS = {
+    # topic: (node whose message acknowledges, has a next_step field after step)
+    topics.AERO: ("siad_aero", False),
+    topics.PITCH: ("siad_attitude", False),
+    topics.AIR_DATA: ("siad_sensors", True),
+    topics.DEPLOY_STATUS: ("siad_deploy_logic", True),
+}
+_STEP_FIELDS = struct.Struct("<QQ")  # step, next_step at CDR offset 12 (after header and stamp)
+
+
+def ack_from_cdr(data: bytes, has_next: bool) -> tuple[int, int]:
+    """(step, next_step) of a message whose fields start with stamp, step[, next_step].
+
+    CDR: 4-byte encapsulation header, builtin_interfaces/Time (8 bytes), then the
+    8-byte-aligned uint64 step at byte 12 and, where present, next_step at 20.
+    """
+    step, following = _STEP_FIELDS.unpack_from(data, 12)  # every such message is longer
+    return (step, following) if has_next else (step, step + 1)
+
+
+class NodeFault(RuntimeError):
+    """An exception inside a node's callback, tagged with the node's name."""
+
+    def __init__(self, node_name: str, error: BaseException):
+        super().__init__(f"{type(error).__name__}: {error}")
+        self.node_name = node_name
+
+
+def qos_for(topic: str) -> QoSProfile:
+    """Reliable, deep QoS for every topic; transient local for the latched ones and acks."""
+    durability = (DurabilityPolicy.TRANSIENT_LOCAL
+                  if topic in topics.LATCHED_TOPICS or topic == topics.STEP_ACK
+                  else DurabilityPolicy.VOLATILE)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.QUEUE_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+
+
+def to_stamp(seconds: float) -> TimeMsg:
+    """builtin_interfaces/Time of a sim time in s (nanosecond resolution)."""
+    nanoseconds = int(round(seconds * 1e9))
+    return TimeMsg(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def from_stamp(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def message_class(type_name: str):
+    """The Python class of 'pkg/msg/Type'."""
+    import importlib
+    package, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+def step_of(seconds: float, dt: float) -> int:
+    return int(round(seconds / dt))
+
+
+def declare(node: Node, name: str, default, check=None, accepted: str = ""):
+    """Declare a parameter and validate it; ParameterError names it and what is accepted."""
+    value = node.declare_parameter(name, default).value
+    if check is not None and not check(value):
+        raise ParameterError(f"node {node.get_name()}: parameter {name}={value!r}: accepted is {accepted}")
+    return value
+
+
+def finite(low=-math.inf, high=math.inf):
+    return lambda v: isinstance(v, (int, float)) and math.isfinite(v) and low <= v <= high
+
+
+class LockstepNode(Node):
+    """A node that takes part in the lockstep barrier (see the module docstring)."""
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name, **kwargs)
+        self.rate_hz = declare(self, "rate_hz", 100.0, finite(1.0, 10000.0), "a rate in [1, 10000] Hz")
+        self.dt = 1.0 / self.rate_hz
+        expected = declare(self, "expected_subscribers", [""],
+                           lambda v: all(_expected_entry_ok(e) for e in v if e),
+                           "entries 'topic=count'")
+        self.expected_subscribers = dict(_parse_expected(e) for e in expected if e)
+        self.stats_file = declare(self, "stats_file", "")
+        self.published: Counter = Counter()
+        self.busy_seconds = 0.0
+        self.steps_done = 0
+        self._topic_publishers: dict[str, object] = {}
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._ack_pub = self.create_publisher(StepAck, topics.STEP_ACK, qos_for(topics.STEP_ACK))
+        self.done_future = None  # set by run_nodes; a node completes it to end its process
+        self._ready_sent = False
+        self._ready_timer = self.create_timer(0.02, self._check_ready, clock=self._steady)
+
+    def guarded(self, callback):
+        """Wrap a callback so that an exception in it is reported with this node's name."""
+        name = self.get_name()
+
+        def wrapper(*args):
+            try:
+                with BusyTimer(self):
+                    return callback(*args)
+            except NodeFault:
+                raise
+            except Exception as exc:
+                raise NodeFault(name, exc) from exc
+
+        return wrapper
+
+    def subscribe_by_step(self, msg_type, topic: str, store: dict):
+        """Keep every message of TOPIC in STORE by its step and call self.process()."""
+        def keep(msg):
+            store[msg.step] = msg
+            self.process()
+        return self.subscribe(msg_type, topic, keep)
+
+    def process(self):
+        """Process whatever steps the buffered inputs make ready (nodes that buffer override it)."""
+
+    def subscribe(self, msg_type, topic: str, callback, raw: bool = False):
+        """Subscribe with the topic's QoS; raw=True hands the callback the CDR bytes."""
+        if msg_type is None:
+            msg_type = message_class(topics.TYPES[topic])
+        return self.create_subscription(msg_type, topic, self.guarded(callback), qos_for(topic),
+                                        raw=raw)
+
+    # publishing with counts --------------------------------------------------------------------
+    def make_publisher(self, msg_type, topic: str):
+        pub = self.create_publisher(msg_type, topic, qos_for(topic))
+        self._topic_publishers[topic] = pub
+        return pub
+
+    def send(self, topic: str, msg) -> None:
+        self._topic_publishers[topic].publish(msg)
+        self.published[topic] += 1
+
+    def ack(self, step: int, next_step: int) -> None:
+        msg = StepAck(stamp=to_stamp(step * self.dt), step=step, next_step=next_step,
+                      node=self.get_name())
+        self._ack_pub.publish(msg)
+        self.published[topics.STEP_ACK] += 1
+        self.steps_done += 1
+
+    # readiness --------------------------------------------------------------------------------
+    def _check_ready(self, *_):
+        if self._ready_sent:
+            return
+        for topic, count in self.expected_subscribers.items():
+            pub = self._topic_publishers.get(topic)
+            if pub is not None and pub.get_subscription_count() < count:
+                return
+        if self._ack_pub.get_subscription_count() < self.expected_subscribers.get(topics.STEP_ACK, 0):
+            return
+        self._ready_sent = True
+        self._ready_timer.cancel()
+        self._ack_pub.publish(StepAck(step=READY_STEP, next_step=0, node=self.get_name()))
+        self.published[topics.STEP_ACK] += 1
+
+    # statistics -------------------------------------------------------------------------------
+    def write_stats(self) -> None:
+        if not self.stats_file:
+            return
+        stats = {"node": self.get_name(), "pid": os.getpid(), "published": dict(self.published),
+                 "busy_seconds": self.busy_seconds, "steps": self.steps_done}
+        stats.update(self.extra_stats())
+        os.makedirs(os.path.dirname(self.stats_file) or ".", exist_ok=True)
+        tmp = self.stats_file + ".tmp"
+        with open(tmp, "w") as handle:
+            json.dump(stats, handle)
+        os.replace(tmp, self.stats_file)
+
+    def extra_stats(self) -> dict:
+        return {}
+
+
+class BusyTimer:
+    """Context manager adding the wall time spent inside to node.busy_seconds."""
+
+    __slots__ = ("node", "start")
+
+    def __init__(self, node):
+        self.node = node
+
+    def __enter__(self):
+        self.start = time.perf_counter()
+
+    def __exit__(self, *exc):
+        self.node.busy_seconds += time.perf_counter() - self.start
+
+
+def _parse_expected(entry: str):
+    topic, _, count = entry.partition("=")
+    return topic.strip(), int(count)
+
+
+def _expected_entry_ok(entry: str) -> bool:
+    topic, sep, count = entry.partition("=")
+    return bool(sep) and topic.startswith("/") and count.strip().isdigit()
+
+
+def run_nodes(node_factories, args=None) -> int:
+    """Create the nodes, spin them on one EventsExecutor, write their stats, exit on request.
+
+    The EventsExecutor cuts the per-message dispatch cost by an order of
+    magnitude against the SingleThreadedExecutor (measured: ~25 us against
+    ~550 us per in-process hop on this machine), which is what makes lockstep
+    at 100 Hz run many times faster than real time.
+
+    Shutdown is two-phase, so that no reliable sample dies with its writer before
+    the recorder has it: the first SIGINT or SIGTERM writes every node's stats
+    (published counts) and keeps spinning, serving retransmissions; the second
+    ends the process. The orchestrator sends the second once the recorder holds
+    every published message. A node fault (exception in a callback) writes the
+    stats and ends the process at once. Exit status: 0 on a requested shutdown,
+    2 on a parameter error, 1 on a node fault.
+    """
+    import signal
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.task import Future
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    requests = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda number, frame: requests.append(number))
+    nodes = []
+    status = 0
+    stats_written = False
+
+    def write_all_stats():
+        for node in nodes:
+            try:
+                node.write_stats()
+            except Exception as exc:
+                sys.stderr.write(f"{node.get_name()}: cannot write stats: {exc}\n")
+
+    try:
+        for factory in node_factories:
+            nodes.append(factory())
+        executor = EventsExecutor()
+        done = Future()
+        for node in nodes:
+            node.done_future = done
+            executor.add_node(node)
+        # spin_until_future_complete stays in the executor's C++ loop between callbacks
+        # (a Python spin_once loop cost ~30 us per callback more, measured in a profile);
+        # the timeout returns to Python for signals. Without a timeout, the EventsExecutor
+        # of rclpy 9.1.2 dispatches nothing.
+        while rclpy.ok() and len(requests) < 2:
+            if requests and not stats_written:
+                write_all_stats()
+                stats_written = True
+            executor.spin_until_future_complete(done, timeout_sec=0.2)
+            if done.done() and not stats_written:  # the clock finished: report at once
+                write_all_stats()
+                stats_written = True
+    except ParameterError as exc:
+        sys.stderr.write(f"{exc}\n")
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        status = 0
+    except NodeFault as exc:  # a fault in a node: one clear line, the run reports it
+        sys.stderr.write(f"siad-sim node fault in {exc.node_name}: {exc}\n")
+        if os.environ.get("SIAD_SIM_DEBUG"):
+            raise
+        status = 1
+    except Exception as exc:
+        sys.stderr.write(f"siad-sim node fault during start-up: {type(exc).__name__}: {exc}\n")
+        if os.environ.get("SIAD_SIM_DEBUG"):
+            raise
+        status = 1
+    finally:
+        write_all_stats()
+        for node in nodes:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return status

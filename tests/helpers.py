@@ -1,0 +1,33 @@
+"""Helpers shared by the test tiers: repository paths and the siad-sim command."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SIAD_SIM = [sys.executable, "-m", "siad_sim_nodes.cli"]
+
+
+def run_cli(*args, timeout=600, env=None, check=False):
+    """Run `siad-sim ARGS...` in a subprocess; returns CompletedProcess (text).
+
+    Use it where the test needs a real process (exit status of the executable, signals,
+    the ROS environment); otherwise call siad_sim_nodes.cli.main([...]) in-process."""
+    result = subprocess.run(SIAD_SIM + [str(a) for a in args], capture_output=True, text=True,
+                            timeout=timeout, env=env or os.environ.copy(), cwd=ROOT)
+    if check and result.returncode != 0:
+        raise AssertionError(f"siad-sim {' '.join(map(str, args))} exited {result.returncode}:\n"
+                             f"{result.stdout}\n{result.stderr}")
+    return result
+
+
+def has_ros() -> bool:
+    try:
+        import rclpy  # noqa: F401
+        import siad_msgs.msg  # noqa: F401
+    except Exception:
+        return False
+    return True
