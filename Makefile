@@ -1,9 +1,15 @@
-# siad-sim: make setup | make run | make test [PYTEST_ARGS="-k foo"]
+# siad-sim: make setup | make run | make test | make test-fast | make lint  [PYTEST_ARGS="-k foo"]
 SHELL := /bin/bash
 PYTEST_ARGS ?=
 RUN_ARGS ?=
+PKG := src/siad_sim_nodes
+RUFF := .venv/bin/ruff
+RUFF_CONFIG := --config $(PKG)/pyproject.toml
+LINT_PATHS := $(PKG) tests tools
+# The typed public surface, checked by mypy (pyproject.toml [tool.mypy]).
+MYPY_PACKAGES := siad_sim_nodes.flight_software
 
-.PHONY: setup run test
+.PHONY: setup run test test-fast lint format
 
 setup:
 	tools/setup.sh
@@ -11,5 +17,19 @@ setup:
 run: setup
 	tools/env.sh .venv/bin/siad-sim run $(RUN_ARGS)
 
+# The whole suite, every tier (what CI runs, through .ci/run).
 test: setup
 	tools/env.sh .venv/bin/python -m pytest -q $(PYTEST_ARGS) tests
+
+# The quick loop: the unit tier (core, pure modules, command-line errors in-process).
+test-fast: setup
+	tools/env.sh .venv/bin/python -m pytest -q $(PYTEST_ARGS) tests/unit
+
+lint: setup
+	$(RUFF) check $(RUFF_CONFIG) $(LINT_PATHS)
+	$(RUFF) format --check $(RUFF_CONFIG) $(LINT_PATHS)
+	cd $(PKG) && ../../.venv/bin/mypy --config-file pyproject.toml $(addprefix -p ,$(MYPY_PACKAGES))
+
+format: setup
+	$(RUFF) check --fix $(RUFF_CONFIG) $(LINT_PATHS)
+	$(RUFF) format $(RUFF_CONFIG) $(LINT_PATHS)

@@ -23,10 +23,18 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-MSG_DIRS = (ROOT / "ros_ws" / "install" / "siad_msgs" / "share" / "siad_msgs" / "msg",
-            ROOT / "msgs" / "msg")
-SIAD_TYPES = ("AeroCoefficients", "AirData", "DeployCommand", "DeployLogicStatus", "PitchState",
-              "RecorderStatus", "StepAck", "TrajectoryState", "VehicleEvent")
+MSG_DIRS = (ROOT / "ros_ws" / "install" / "siad_msgs" / "share" / "siad_msgs" / "msg", ROOT / "msgs" / "msg")
+SIAD_TYPES = (
+    "AeroCoefficients",
+    "AirData",
+    "DeployCommand",
+    "DeployLogicStatus",
+    "PitchState",
+    "RecorderStatus",
+    "StepAck",
+    "TrajectoryState",
+    "VehicleEvent",
+)
 
 # constants of the messages (msgs/msg/*.msg)
 CONFIG_AEROSHELL, CONFIG_INFLATING, CONFIG_SIAD = 0, 1, 2
@@ -68,9 +76,20 @@ class FixtureRun:
 
 
 _BASE_DEFAULTS = {"bool": False, "string": "", "float32": 0.0, "float64": 0.0}
-_NUMPY = {"float32": np.float32, "float64": np.float64, "int8": np.int8, "uint8": np.uint8, "byte": np.uint8,
-          "char": np.uint8, "int16": np.int16, "uint16": np.uint16, "int32": np.int32, "uint32": np.uint32,
-          "int64": np.int64, "uint64": np.uint64}
+_NUMPY = {
+    "float32": np.float32,
+    "float64": np.float64,
+    "int8": np.int8,
+    "uint8": np.uint8,
+    "byte": np.uint8,
+    "char": np.uint8,
+    "int16": np.int16,
+    "uint16": np.uint16,
+    "int32": np.int32,
+    "uint32": np.uint32,
+    "int64": np.int64,
+    "uint64": np.uint64,
+}
 
 
 def _default(store, node):
@@ -107,21 +126,32 @@ def state_value(store, typename: str, name: str):
 
 
 def _stamp(store, t_ns: int):
-    return make(store, "builtin_interfaces/msg/Time", sec=int(t_ns // 1_000_000_000),
-                nanosec=int(t_ns % 1_000_000_000))
+    return make(
+        store,
+        "builtin_interfaces/msg/Time",
+        sec=int(t_ns // 1_000_000_000),
+        nanosec=int(t_ns % 1_000_000_000),
+    )
 
 
-def write_run_bag(path, siad: str | None = "isotensoid", *, seed: int = 0, t_end: float | None = None,
-                  result=None, include_clock: bool = True) -> FixtureRun:
+def write_run_bag(
+    path,
+    siad: str | None = "isotensoid",
+    *,
+    seed: int = 0,
+    t_end: float | None = None,
+    result=None,
+    include_clock: bool = True,
+) -> FixtureRun:
     """Write a rosbag2 folder at `path` (must not exist) holding one run of the core.
 
     t_end (s) cuts the run short (faster tests); result reuses a CaseResult.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from siad_sim_nodes.interface import topics as T
     from siad_sim_nodes.core import CaseConfig, run_case
     from siad_sim_nodes.core.damping import PitchDampingModel
+    from siad_sim_nodes.interface import topics as T
 
     path = Path(path)
     r = result if result is not None else run_case(CaseConfig(siad=siad))
@@ -149,7 +179,9 @@ def write_run_bag(path, siad: str | None = "isotensoid", *, seed: int = 0, t_end
         deploy_k = None
     inflated = np.flatnonzero(np.asarray(aero.inflation_fraction[:n]) >= 1.0)
     inflated_k = int(inflated[0]) if len(inflated) and deploy_k is not None else None
-    limit_time = r.time_alpha_limit if r.time_alpha_limit is not None and r.time_alpha_limit <= time[n - 1] else None
+    limit_time = (
+        r.time_alpha_limit if r.time_alpha_limit is not None and r.time_alpha_limit <= time[n - 1] else None
+    )
     limit_k = None if limit_time is None else int(np.searchsorted(time[:n], limit_time, side="left"))
 
     # sensed air data: one step of latency, seeded noise, sensor range and a short dropout
@@ -157,15 +189,26 @@ def write_run_bag(path, siad: str | None = "isotensoid", *, seed: int = 0, t_end
     alpha_noise_deg = rng.normal(0.0, 0.15, n)
     dropout = (time[:n] >= 15.0) & (time[:n] < 15.05)
 
-    run = FixtureRun(path=path, deploy_time=deploy_time if deploy_k is not None else None,
-                     time_alpha_limit=limit_time)
+    run = FixtureRun(
+        path=path, deploy_time=deploy_time if deploy_k is not None else None, time_alpha_limit=limit_time
+    )
     if path.exists():
         raise FileExistsError(path)
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        conns = {topic: writer.add_connection(topic, T.TYPES[topic], typestore=store)
-                 for topic in (T.CLOCK, T.TRAJECTORY, T.AERO, T.PITCH, T.AIR_DATA, T.DEPLOY_STATUS,
-                               T.DEPLOY_COMMAND, T.VEHICLE_EVENTS)
-                 if topic != T.CLOCK or include_clock}
+        conns = {
+            topic: writer.add_connection(topic, T.TYPES[topic], typestore=store)
+            for topic in (
+                T.CLOCK,
+                T.TRAJECTORY,
+                T.AERO,
+                T.PITCH,
+                T.AIR_DATA,
+                T.DEPLOY_STATUS,
+                T.DEPLOY_COMMAND,
+                T.VEHICLE_EVENTS,
+            )
+            if topic != T.CLOCK or include_clock
+        }
         counts = dict.fromkeys(conns, 0)
 
         def put(topic, t_ns, msg):
@@ -178,8 +221,14 @@ def write_run_bag(path, siad: str | None = "isotensoid", *, seed: int = 0, t_end
         if inflated_k is not None:
             events.append((inflated_k, time[inflated_k], SIAD_INFLATED, f"{siad_name} fully inflated"))
         if limit_k is not None:
-            events.append((limit_k, limit_time, ALPHA_LIMIT_EXCEEDED,
-                           f"|alpha| reached {r.config.alpha_limit_deg:g} deg"))
+            events.append(
+                (
+                    limit_k,
+                    limit_time,
+                    ALPHA_LIMIT_EXCEEDED,
+                    f"|alpha| reached {r.config.alpha_limit_deg:g} deg",
+                )
+            )
         events.append((n - 1, time[n - 1], RUN_END, f"end of run ({tr.end_reason})"))
         events_at = {}
         for item in events:
@@ -193,57 +242,146 @@ def write_run_bag(path, siad: str | None = "isotensoid", *, seed: int = 0, t_end
             stamp = _stamp(store, t_ns)
             if include_clock:
                 put(T.CLOCK, t_ns, make(store, "rosgraph_msgs/msg/Clock", clock=stamp))
-            put(T.TRAJECTORY, t_ns, make(store, "siad_msgs/msg/TrajectoryState", 
-                stamp=stamp, step=k, time=float(time[k]), mach=float(tr.mach[k]),
-                velocity=float(tr.velocity[k]), altitude=float(tr.altitude[k]),
-                flight_path_angle=float(tr.flight_path_angle[k]), density=float(tr.density[k]),
-                dynamic_pressure=float(tr.dynamic_pressure[k]), speed_of_sound=float(tr.speed_of_sound[k])))
-            put(T.AERO, t_ns, make(store, "siad_msgs/msg/AeroCoefficients", 
-                stamp=stamp, step=k, configuration=int(aero.configuration[k]), siad_type=siad_name,
-                inflation_fraction=float(aero.inflation_fraction[k]), cd=float(aero.cd[k]),
-                cl_alpha=float(aero.cl_alpha[k]), cm_alpha=float(aero.cm_alpha[k]), cmq=float(cmq[k]),
-                reference_diameter=float(aero.reference_diameter[k]),
-                reference_area=float(aero.reference_area[k]), mass=float(aero.mass[k]),
-                iyy=float(aero.iyy[k]), damping_alpha_step=math.radians(step_deg),
-                parachute_deployed=False, parachute_time=math.nan,
-                siad_deploy_time=deploy_time if deploy_k is not None and k >= deploy_k else math.nan,
-                damping_cmq=np.ascontiguousarray(aero.cmq_slice[k], dtype=np.float64)))
-            put(T.PITCH, t_ns, make(store, "siad_msgs/msg/PitchState", 
-                stamp=stamp, step=k, alpha=float(alpha_rad[k]), alpha_dot=float(alpha_dot[k]),
-                alpha_deg=float(alpha_deg[k]), alpha_envelope=math.radians(envelope_deg[k]),
-                alpha_envelope_deg=float(envelope_deg[k])))
+            put(
+                T.TRAJECTORY,
+                t_ns,
+                make(
+                    store,
+                    "siad_msgs/msg/TrajectoryState",
+                    stamp=stamp,
+                    step=k,
+                    time=float(time[k]),
+                    mach=float(tr.mach[k]),
+                    velocity=float(tr.velocity[k]),
+                    altitude=float(tr.altitude[k]),
+                    flight_path_angle=float(tr.flight_path_angle[k]),
+                    density=float(tr.density[k]),
+                    dynamic_pressure=float(tr.dynamic_pressure[k]),
+                    speed_of_sound=float(tr.speed_of_sound[k]),
+                ),
+            )
+            put(
+                T.AERO,
+                t_ns,
+                make(
+                    store,
+                    "siad_msgs/msg/AeroCoefficients",
+                    stamp=stamp,
+                    step=k,
+                    configuration=int(aero.configuration[k]),
+                    siad_type=siad_name,
+                    inflation_fraction=float(aero.inflation_fraction[k]),
+                    cd=float(aero.cd[k]),
+                    cl_alpha=float(aero.cl_alpha[k]),
+                    cm_alpha=float(aero.cm_alpha[k]),
+                    cmq=float(cmq[k]),
+                    reference_diameter=float(aero.reference_diameter[k]),
+                    reference_area=float(aero.reference_area[k]),
+                    mass=float(aero.mass[k]),
+                    iyy=float(aero.iyy[k]),
+                    damping_alpha_step=math.radians(step_deg),
+                    parachute_deployed=False,
+                    parachute_time=math.nan,
+                    siad_deploy_time=deploy_time if deploy_k is not None and k >= deploy_k else math.nan,
+                    damping_cmq=np.ascontiguousarray(aero.cmq_slice[k], dtype=np.float64),
+                ),
+            )
+            put(
+                T.PITCH,
+                t_ns,
+                make(
+                    store,
+                    "siad_msgs/msg/PitchState",
+                    stamp=stamp,
+                    step=k,
+                    alpha=float(alpha_rad[k]),
+                    alpha_dot=float(alpha_dot[k]),
+                    alpha_deg=float(alpha_deg[k]),
+                    alpha_envelope=math.radians(envelope_deg[k]),
+                    alpha_envelope_deg=float(envelope_deg[k]),
+                ),
+            )
             j = max(k - 1, 0)  # latency: the sample taken one step ago arrives now
             sensed_mach = float(tr.mach[j] * (1.0 + mach_noise[j]))
             sensed_alpha_deg = float(alpha_deg[j] + alpha_noise_deg[j])
             alpha_valid = bool(abs(alpha_deg[j]) < 40.0 and not dropout[j])
-            put(T.AIR_DATA, t_ns, make(store, "siad_msgs/msg/AirData", 
-                stamp=stamp, step=k, next_step=k + 1, mach=sensed_mach, mach_valid=bool(not dropout[j]),
-                alpha=math.radians(sensed_alpha_deg), alpha_valid=alpha_valid,
-                alpha_deg=sensed_alpha_deg, sample_time=float(time[j])))
+            put(
+                T.AIR_DATA,
+                t_ns,
+                make(
+                    store,
+                    "siad_msgs/msg/AirData",
+                    stamp=stamp,
+                    step=k,
+                    next_step=k + 1,
+                    mach=sensed_mach,
+                    mach_valid=bool(not dropout[j]),
+                    alpha=math.radians(sensed_alpha_deg),
+                    alpha_valid=alpha_valid,
+                    alpha_deg=sensed_alpha_deg,
+                    sample_time=float(time[j]),
+                ),
+            )
             if k == arm_k:
                 state = "SIAD_ARMED"
             if k == deploy_k:
                 state = "SIAD_DEPLOYED"
                 siad_t = float(time[k])
-                put(T.DEPLOY_COMMAND, t_ns, make(store, "siad_msgs/msg/DeployCommand", 
-                    stamp=stamp, step=k, command=SIAD_DEPLOY,
-                    reason=f"sensed Mach {sensed_mach:.3f} <= deploy Mach {r.config.deploy_mach:g}",
-                    state=state_value(store, "siad_msgs/msg/DeployCommand", state), sensed_mach=sensed_mach,
-                    sensed_alpha=math.radians(sensed_alpha_deg),
-                    sensed_alpha_envelope=math.radians(envelope_deg[j]), sim_time=float(time[k])))
-            put(T.DEPLOY_STATUS, t_ns, make(store, "siad_msgs/msg/DeployLogicStatus", 
-                stamp=stamp, step=k, next_step=k + 1, commands_issued=0 if math.isnan(siad_t) else 1,
-                state=state_value(store, "siad_msgs/msg/DeployLogicStatus", state), sensed_mach=sensed_mach,
-                sensed_alpha_envelope=math.radians(envelope_deg[j]), input_stale=bool(dropout[j]),
-                siad_commanded=not math.isnan(siad_t), parachute_commanded=False,
-                siad_command_time=siad_t, parachute_command_time=math.nan,
-                fault="air data dropout" if dropout[j] else ""))
+                put(
+                    T.DEPLOY_COMMAND,
+                    t_ns,
+                    make(
+                        store,
+                        "siad_msgs/msg/DeployCommand",
+                        stamp=stamp,
+                        step=k,
+                        command=SIAD_DEPLOY,
+                        reason=f"sensed Mach {sensed_mach:.3f} <= deploy Mach {r.config.deploy_mach:g}",
+                        state=state_value(store, "siad_msgs/msg/DeployCommand", state),
+                        sensed_mach=sensed_mach,
+                        sensed_alpha=math.radians(sensed_alpha_deg),
+                        sensed_alpha_envelope=math.radians(envelope_deg[j]),
+                        sim_time=float(time[k]),
+                    ),
+                )
+            put(
+                T.DEPLOY_STATUS,
+                t_ns,
+                make(
+                    store,
+                    "siad_msgs/msg/DeployLogicStatus",
+                    stamp=stamp,
+                    step=k,
+                    next_step=k + 1,
+                    commands_issued=0 if math.isnan(siad_t) else 1,
+                    state=state_value(store, "siad_msgs/msg/DeployLogicStatus", state),
+                    sensed_mach=sensed_mach,
+                    sensed_alpha_envelope=math.radians(envelope_deg[j]),
+                    input_stale=bool(dropout[j]),
+                    siad_commanded=not math.isnan(siad_t),
+                    parachute_commanded=False,
+                    siad_command_time=siad_t,
+                    parachute_command_time=math.nan,
+                    fault="air data dropout" if dropout[j] else "",
+                ),
+            )
             for _, t_event, constant, detail in events_at.get(k, ()):
-                put(T.VEHICLE_EVENTS, t_ns, make(store, "siad_msgs/msg/VehicleEvent", 
-                    stamp=stamp, step=k, event=constant, detail=detail, sim_time=float(t_event),
-                    true_mach=float(np.interp(t_event, time[:n], tr.mach[:n])),
-                    sensed_mach=sensed_mach if constant != RUN_END else math.nan,
-                    alpha=float(np.interp(t_event, time[:n], alpha_rad))))
+                put(
+                    T.VEHICLE_EVENTS,
+                    t_ns,
+                    make(
+                        store,
+                        "siad_msgs/msg/VehicleEvent",
+                        stamp=stamp,
+                        step=k,
+                        event=constant,
+                        detail=detail,
+                        sim_time=float(t_event),
+                        true_mach=float(np.interp(t_event, time[:n], tr.mach[:n])),
+                        sensed_mach=sensed_mach if constant != RUN_END else math.nan,
+                        alpha=float(np.interp(t_event, time[:n], alpha_rad)),
+                    ),
+                )
                 run.events.append((float(t_event), constant))
     run.counts = {topic: c for topic, c in counts.items()}
     run.pitch_stamp_ns = stamps
@@ -267,17 +405,29 @@ def write_foreign_bag(path, *, pitch_topic_type: str | None = None) -> Path:
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         chatter = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
         pose = writer.add_connection("/pose", "geometry_msgs/msg/Point", typestore=store)
-        pitch = (writer.add_connection("/attitude/pitch", pitch_topic_type, typestore=store)
-                 if pitch_topic_type else None)
+        pitch = (
+            writer.add_connection("/attitude/pitch", pitch_topic_type, typestore=store)
+            if pitch_topic_type
+            else None
+        )
         for k in range(50):
             t_ns = k * 10_000_000
-            writer.write(chatter, t_ns, store.serialize_cdr(ty["std_msgs/msg/String"](data=f"hello {k}"),
-                                                            "std_msgs/msg/String"))
-            writer.write(pose, t_ns, store.serialize_cdr(ty["geometry_msgs/msg/Point"](x=k, y=0.0, z=1.0),
-                                                         "geometry_msgs/msg/Point"))
+            writer.write(
+                chatter,
+                t_ns,
+                store.serialize_cdr(ty["std_msgs/msg/String"](data=f"hello {k}"), "std_msgs/msg/String"),
+            )
+            writer.write(
+                pose,
+                t_ns,
+                store.serialize_cdr(
+                    ty["geometry_msgs/msg/Point"](x=k, y=0.0, z=1.0), "geometry_msgs/msg/Point"
+                ),
+            )
             if pitch is not None:
-                writer.write(pitch, t_ns, store.serialize_cdr(ty[pitch_topic_type](data=0.1 * k),
-                                                              pitch_topic_type))
+                writer.write(
+                    pitch, t_ns, store.serialize_cdr(ty[pitch_topic_type](data=0.1 * k), pitch_topic_type)
+                )
     return path
 
 

@@ -16,11 +16,19 @@ def run_cli(*args, timeout=600, env=None, check=False):
 
     Use it where the test needs a real process (exit status of the executable, signals,
     the ROS environment); otherwise call siad_sim_nodes.cli.main([...]) in-process."""
-    result = subprocess.run(SIAD_SIM + [str(a) for a in args], capture_output=True, text=True,
-                            timeout=timeout, env=env or os.environ.copy(), cwd=ROOT)
+    result = subprocess.run(
+        SIAD_SIM + [str(a) for a in args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env or os.environ.copy(),
+        cwd=ROOT,
+    )
     if check and result.returncode != 0:
-        raise AssertionError(f"siad-sim {' '.join(map(str, args))} exited {result.returncode}:\n"
-                             f"{result.stdout}\n{result.stderr}")
+        raise AssertionError(
+            f"siad-sim {' '.join(map(str, args))} exited {result.returncode}:\n"
+            f"{result.stdout}\n{result.stderr}"
+        )
     return result
 
 

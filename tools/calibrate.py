@@ -21,6 +21,7 @@ sys.path.insert(0, str(ROOT / "src" / "siad_sim_nodes"))
 sys.path.insert(0, str(ROOT / "tools"))
 
 import reconstruct_tables as rt  # noqa: E402
+
 from siad_sim_nodes.core import simulation as sim  # noqa: E402
 from siad_sim_nodes.core.atmosphere import make_atmosphere  # noqa: E402
 from siad_sim_nodes.core.damping import DampingParameterization, PitchDampingModel  # noqa: E402
@@ -32,16 +33,22 @@ from siad_sim_nodes.core.vehicle import Vehicle  # noqa: E402
 
 def damping_model(params) -> PitchDampingModel:
     values = rt.cmq_surface(rt.CMQ_MACH_GRID, rt.CMQ_ALPHA_GRID_DEG, params)
-    return PitchDampingModel(GridTable("calibration", rt.CMQ_MACH_GRID, rt.CMQ_ALPHA_GRID_DEG,
-                                       values, {}))
+    return PitchDampingModel(GridTable("calibration", rt.CMQ_MACH_GRID, rt.CMQ_ALPHA_GRID_DEG, values, {}))
 
 
-def mach_alpha_10(model, siad, damping=DampingParameterization()):
+def mach_alpha_10(model, siad, damping=None):
+    damping = damping or DampingParameterization()
     config = sim.CaseConfig(siad=siad, damping=damping)
     atmosphere = make_atmosphere()
     vehicle = Vehicle(config.siad, damping, 1.0, damping_model=model)
-    traj = integrate_trajectory(vehicle, atmosphere, sim.initial_trajectory_state(config, atmosphere),
-                                0.01, EndConditions(), MachTrigger(5.0))
+    traj = integrate_trajectory(
+        vehicle,
+        atmosphere,
+        sim.initial_trajectory_state(config, atmosphere),
+        0.01,
+        EndConditions(),
+        MachTrigger(5.0),
+    )
     pitch = integrate_pitch(sim.pitch_nodes(traj, vehicle), math.radians(2.0), 0.0, sample=False)
     if pitch.crossing_time is None:
         return None
@@ -68,8 +75,10 @@ def score(params=None, verbose=True):
         keys = list(out["isotensoid"])
         print("case      " + " ".join(f"{k:>8}" for k in keys))
         for siad, row in out.items():
-            print(f"{siad[:9]:9} " + " ".join(
-                f"{'none':>8}" if row[k] is None else f"{row[k]:8.3f}" for k in keys))
+            print(
+                f"{siad[:9]:9} "
+                + " ".join(f"{'none':>8}" if row[k] is None else f"{row[k]:8.3f}" for k in keys)
+            )
     return out
 
 

@@ -6,11 +6,11 @@
 It installs Debian's chromium if it is missing (apt-get; needs root), starts
 `siad-sim replay BAG --web` on 127.0.0.1 (without BAG it first flies the nominal mission with
 `siad-sim run --no-rrd` into a temporary folder and shows that run's bag; --fixture shows a
-bag written by tests/bagfactory.py from the physics core instead), opens the viewer in headless Chromium (software
-WebGL: SwiftShader) over the DevTools protocol on a pipe, waits until the alpha plot is drawn
-and stable, and saves the screenshot. It exits 0 and prints the path on success; otherwise it
-prints exactly what failed and exits 1. With --fallback it then renders docs/alpha_history.png
-from the same bag with matplotlib instead.
+bag written by tests/bagfactory.py from the physics core instead), opens the viewer in headless
+Chromium (software WebGL: SwiftShader) over the DevTools protocol on a pipe, waits until the
+alpha plot is drawn and stable, and saves the screenshot. It exits 0 and prints the path on
+success; otherwise it prints exactly what failed and exits 1. With --fallback it then renders
+docs/alpha_history.png from the same bag with matplotlib instead.
 
 The functions (chromium_path, HeadlessChromium, serve_replay, plot_drawn) are also used by
 tests/test_browser.py.
@@ -37,11 +37,19 @@ DEFAULT_OUT = ROOT / "docs" / "rerun_alpha.png"
 FALLBACK_OUT = ROOT / "docs" / "alpha_history.png"
 WINDOW = (1600, 1000)
 CHROMIUM_FLAGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--hide-scrollbars", "--force-device-scale-factor=1",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--hide-scrollbars",
+    "--force-device-scale-factor=1",
     # software WebGL (SwiftShader): headless Chromium has no GPU here
-    "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
 ]
 ALPHA_RGB = (31, 119, 180)  # series.LINES["/alpha/true"]
 LIMIT_RGB = (214, 39, 40)  # series.LINES["/alpha/limit/upper"]
@@ -53,14 +61,17 @@ class ScreenshotError(RuntimeError):
 
 # --- chromium -------------------------------------------------------------------------------------
 
+
 def chromium_path(install: bool = False) -> str | None:
     """Debian's chromium binary; with install=True apt-get installs it if missing (root only)."""
     found = shutil.which("chromium")
     if found or not install:
         return found
     if os.geteuid() != 0:
-        raise ScreenshotError("chromium is not installed and this is not root: run "
-                              "`apt-get update && apt-get install -y chromium` as root")
+        raise ScreenshotError(
+            "chromium is not installed and this is not root: run "
+            "`apt-get update && apt-get install -y chromium` as root"
+        )
     env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
     for cmd in (["apt-get", "update"], ["apt-get", "install", "-y", "--no-install-recommends", "chromium"]):
         done = subprocess.run(cmd, env=env, capture_output=True, text=True)
@@ -99,10 +110,23 @@ class HeadlessChromium:
             os.dup2(b, 4)
 
         self._stderr = tempfile.TemporaryFile(mode="w+")
-        args = [self.binary, *CHROMIUM_FLAGS, *self.extra_flags, f"--user-data-dir={self._profile}",
-                f"--window-size={self.window[0]},{self.window[1]}", "--remote-debugging-pipe", "about:blank"]
-        self.process = subprocess.Popen(args, preexec_fn=child_fds, close_fds=False, stdin=subprocess.DEVNULL,
-                                        stdout=subprocess.DEVNULL, stderr=self._stderr)
+        args = [
+            self.binary,
+            *CHROMIUM_FLAGS,
+            *self.extra_flags,
+            f"--user-data-dir={self._profile}",
+            f"--window-size={self.window[0]},{self.window[1]}",
+            "--remote-debugging-pipe",
+            "about:blank",
+        ]
+        self.process = subprocess.Popen(
+            args,
+            preexec_fn=child_fds,
+            close_fds=False,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=self._stderr,
+        )
         os.close(cmd_r)
         os.close(resp_w)
         self._w, self._r = cmd_w, resp_r
@@ -110,12 +134,16 @@ class HeadlessChromium:
         page = next((t for t in targets if t["type"] == "page"), None)
         if page is None:
             page = {"targetId": self.send("Target.createTarget", {"url": "about:blank"})["targetId"]}
-        self.session = self.send("Target.attachToTarget", {"targetId": page["targetId"], "flatten": True})["sessionId"]
+        self.session = self.send("Target.attachToTarget", {"targetId": page["targetId"], "flatten": True})[
+            "sessionId"
+        ]
         for domain in ("Page", "Runtime", "Log"):
             self.send(f"{domain}.enable", session=self.session)
-        self.send("Emulation.setDeviceMetricsOverride", {"width": self.window[0], "height": self.window[1],
-                                                         "deviceScaleFactor": 1, "mobile": False},
-                  session=self.session)
+        self.send(
+            "Emulation.setDeviceMetricsOverride",
+            {"width": self.window[0], "height": self.window[1], "deviceScaleFactor": 1, "mobile": False},
+            session=self.session,
+        )
         return self
 
     def __exit__(self, *exc):
@@ -141,7 +169,9 @@ class HeadlessChromium:
         return False
 
     # protocol ------------------------------------------------------------------------------------
-    def send(self, method: str, params: dict | None = None, session: str | None = None, timeout: float = 30.0):
+    def send(
+        self, method: str, params: dict | None = None, session: str | None = None, timeout: float = 30.0
+    ):
         self._id += 1
         message = {"id": self._id, "method": method, "params": params or {}}
         if session:
@@ -184,12 +214,15 @@ class HeadlessChromium:
         self.send("Page.navigate", {"url": url}, session=self.session)
 
     def evaluate(self, expression: str):
-        result = self.send("Runtime.evaluate", {"expression": expression, "returnByValue": True},
-                           session=self.session)
+        result = self.send(
+            "Runtime.evaluate", {"expression": expression, "returnByValue": True}, session=self.session
+        )
         return result.get("result", {}).get("value")
 
     def screenshot(self) -> bytes:
-        return base64.b64decode(self.send("Page.captureScreenshot", {"format": "png"}, session=self.session)["data"])
+        return base64.b64decode(
+            self.send("Page.captureScreenshot", {"format": "png"}, session=self.session)["data"]
+        )
 
     def console(self) -> list[str]:
         """Console messages, exceptions and log entries of the page so far (debug output dropped)."""
@@ -201,7 +234,9 @@ class HeadlessChromium:
                 lines.append(f"console.{params.get('type')}: {text.strip()[:300]}")
             elif method == "Runtime.exceptionThrown":
                 details = params.get("exceptionDetails", {})
-                lines.append(f"exception: {details.get('exception', {}).get('description', details.get('text'))}"[:300])
+                lines.append(
+                    f"exception: {details.get('exception', {}).get('description', details.get('text'))}"[:300]
+                )
             elif method == "Log.entryAdded":
                 entry = params.get("entry", {})
                 lines.append(f"log.{entry.get('level')}: {entry.get('text', '')[:300]}")
@@ -209,11 +244,12 @@ class HeadlessChromium:
 
     def stderr_tail(self) -> str:
         self._stderr.seek(0)
-        lines = [l for l in self._stderr.read().splitlines() if l.strip() and "dbus" not in l]
+        lines = [line for line in self._stderr.read().splitlines() if line.strip() and "dbus" not in line]
         return lines[-1] if lines else "(no output)"
 
 
 # --- the image ------------------------------------------------------------------------------------
+
 
 def plot_drawn(png: bytes) -> dict:
     """Is the alpha plot drawn? Statistics of the alpha view (top-left of the default blueprint):
@@ -223,20 +259,30 @@ def plot_drawn(png: bytes) -> dict:
 
     image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(np.int16)
     h, w, _ = image.shape
-    region = image[int(0.06 * h):int(0.45 * h), int(0.01 * w):int(0.74 * w)]
+    region = image[int(0.06 * h) : int(0.45 * h), int(0.01 * w) : int(0.74 * w)]
 
     def near(rgb, tol=40):
         return int((np.abs(region - np.array(rgb)).sum(axis=2) < tol).sum())
 
     luminance = region.mean(axis=2)
-    stats = {"size": [w, h], "region_std": float(luminance.std()), "alpha_pixels": near(ALPHA_RGB),
-             "limit_pixels": near(LIMIT_RGB)}
+    stats = {
+        "size": [w, h],
+        "region_std": float(luminance.std()),
+        "alpha_pixels": near(ALPHA_RGB),
+        "limit_pixels": near(LIMIT_RGB),
+    }
     stats["drawn"] = stats["region_std"] > 8.0 and stats["alpha_pixels"] > 500 and stats["limit_pixels"] > 100
     return stats
 
 
-def capture(url: str, out: Path | None = None, *, timeout: float = 120.0, settle: float = 3.0,
-            chromium: str | None = None) -> tuple[bytes, dict, list[str]]:
+def capture(
+    url: str,
+    out: Path | None = None,
+    *,
+    timeout: float = 120.0,
+    settle: float = 3.0,
+    chromium: str | None = None,
+) -> tuple[bytes, dict, list[str]]:
     """Open url in headless Chromium and return (png, plot_drawn stats, console) once the plot is
     drawn and two captures `settle` s apart agree; raise ScreenshotError saying what failed."""
     with HeadlessChromium(chromium) as browser:
@@ -256,17 +302,24 @@ def capture(url: str, out: Path | None = None, *, timeout: float = 120.0, settle
         probe = browser.evaluate(
             "JSON.stringify({webgl2: !!document.createElement('canvas').getContext('webgl2'),"
             " webgl: !!document.createElement('canvas').getContext('webgl'), webgpu: !!navigator.gpu,"
-            " canvases: document.querySelectorAll('canvas').length, text: document.body.innerText.slice(0, 200)})")
-        errors = [line for line in browser.console() if "error" in line.lower() or "exception" in line.lower()]
+            " canvases: document.querySelectorAll('canvas').length,"
+            " text: document.body.innerText.slice(0, 200)})"
+        )
+        errors = [
+            line for line in browser.console() if "error" in line.lower() or "exception" in line.lower()
+        ]
         if out is not None:  # keep what it showed, for the record
             failed = out.with_name(out.stem + ".failed.png")
             failed.parent.mkdir(parents=True, exist_ok=True)
             failed.write_bytes(png)
-        raise ScreenshotError(f"the alpha plot was not drawn within {timeout:g} s: plot region {stats}; "
-                              f"page {probe}; console errors: {errors[-5:] or 'none'}")
+        raise ScreenshotError(
+            f"the alpha plot was not drawn within {timeout:g} s: plot region {stats}; "
+            f"page {probe}; console errors: {errors[-5:] or 'none'}"
+        )
 
 
 # --- siad-sim replay --web ------------------------------------------------------------------------
+
 
 def replay_command() -> list[str]:
     """`siad-sim replay` as a command."""
@@ -275,6 +328,7 @@ def replay_command() -> list[str]:
 
 def free_port() -> int:
     import socket
+
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
@@ -285,7 +339,9 @@ class serve_replay:
 
     URL = re.compile(r"web viewer at (http://127\.0\.0\.1:\d+/\S*)")
 
-    def __init__(self, bag, *, web_port: int | None = None, grpc_port: int | None = None, timeout: float = 120.0):
+    def __init__(
+        self, bag, *, web_port: int | None = None, grpc_port: int | None = None, timeout: float = 120.0
+    ):
         self.bag = Path(bag)
         self.web_port = web_port or free_port()
         self.grpc_port = grpc_port or free_port()
@@ -295,10 +351,18 @@ class serve_replay:
         self.output: list[str] = []
 
     def __enter__(self):
-        cmd = [*replay_command(), str(self.bag), "--web", "--web-port", str(self.web_port),
-               "--grpc-port", str(self.grpc_port)]
-        self.process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                                        cwd=ROOT)
+        cmd = [
+            *replay_command(),
+            str(self.bag),
+            "--web",
+            "--web-port",
+            str(self.web_port),
+            "--grpc-port",
+            str(self.grpc_port),
+        ]
+        self.process = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT
+        )
         deadline = time.monotonic() + self.timeout
         while time.monotonic() < deadline:
             ready, _, _ = select.select([self.process.stdout], [], [], 0.5)
@@ -312,11 +376,14 @@ class serve_replay:
                     self.url = match.group(1)
                     return self
         self.__exit__()
-        raise ScreenshotError(f"`{' '.join(cmd[2:])}` did not serve a web viewer (exit status "
-                              f"{self.process.poll()}): {' | '.join(self.output[-3:]) or 'no output'}")
+        raise ScreenshotError(
+            f"`{' '.join(cmd[2:])}` did not serve a web viewer (exit status "
+            f"{self.process.poll()}): {' | '.join(self.output[-3:]) or 'no output'}"
+        )
 
     def __exit__(self, *exc):
         import signal
+
         if self.process is not None and self.process.poll() is None:
             self.process.send_signal(signal.SIGINT)
             try:
@@ -325,7 +392,7 @@ class serve_replay:
                 self.process.kill()
                 self.process.wait(10)
         if self.process is not None and self.process.stdout:
-            self.output += [l.rstrip() for l in self.process.stdout.read().splitlines()]
+            self.output += [line.rstrip() for line in self.process.stdout.read().splitlines()]
             self.process.stdout.close()
         return False
 
@@ -345,12 +412,14 @@ def run_bag(folder: Path) -> Path:
 def fixture_bag(folder: Path) -> Path:
     sys.path.insert(0, str(ROOT / "tests"))
     from bagfactory import write_run_bag
+
     return write_run_bag(folder / "bag").path
 
 
 def render_fallback(bag: Path, out: Path) -> Path:
     """alpha history of the bag with matplotlib (same data as the Rerun recording)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
@@ -385,12 +454,18 @@ def render_fallback(bag: Path, out: Path) -> Path:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("bag", nargs="?", help="recording to show (default: fly a nominal `siad-sim run`)")
-    parser.add_argument("--fixture", action="store_true",
-                        help="show a fixture bag written from the physics core (tests/bagfactory.py)")
+    parser.add_argument(
+        "--fixture",
+        action="store_true",
+        help="show a fixture bag written from the physics core (tests/bagfactory.py)",
+    )
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"PNG to write (default {DEFAULT_OUT})")
     parser.add_argument("--timeout", type=float, default=120.0, help="seconds to wait for the plot")
-    parser.add_argument("--fallback", action="store_true",
-                        help=f"if the browser cannot render, write {FALLBACK_OUT} with matplotlib instead")
+    parser.add_argument(
+        "--fallback",
+        action="store_true",
+        help=f"if the browser cannot render, write {FALLBACK_OUT} with matplotlib instead",
+    )
     args = parser.parse_args(argv)
     bag = None
     with tempfile.TemporaryDirectory(prefix="siad-shot-") as tmp:

@@ -193,7 +193,7 @@ fi
 
 # --- 5. editable install of the package (console scripts in .venv/bin) -----------------------
 PKG=src/siad_sim_nodes
-EDIT_KEY="$(cat "$PKG/setup.py" "$PKG/setup.cfg" "$PKG/package.xml" <(echo "$PIP_KEY") | sha256sum | cut -c1-64)"
+EDIT_KEY="$(cat "$PKG/setup.py" "$PKG/setup.cfg" "$PKG/package.xml" "$PKG/pyproject.toml" <(echo "$PIP_KEY") | sha256sum | cut -c1-64)"
 if stamp_ok "$STAMPS/editable" "$EDIT_KEY" && [[ -x "$VENV/bin/siad-sim" ]]; then
   say "pip -e: $PKG unchanged, skipped"
 else

@@ -8,6 +8,7 @@ subscribing (typed and raw=True subscriptions) over Fast DDS, with its own ROS_D
 ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; once with the SingleThreadedExecutor and once with
 rclpy.experimental.EventsExecutor in the subscriber. Exits non-zero on any failure.
 """
+
 import os
 import random
 import subprocess
@@ -82,8 +83,10 @@ def sub(executor_kind):
     assert all(isinstance(b, bytes) for b in raw), type(raw[0])
     back = deserialize_message(raw[-1], TrajectoryState)
     assert back == typed[-1] == make_msg(COUNT), (back, typed[-1])
-    print(f"sub[{executor_kind}]: ok: {COUNT} typed + {COUNT} raw ({len(raw[0])} bytes each)"
-          f", type {type(raw[0]).__name__}")
+    print(
+        f"sub[{executor_kind}]: ok: {COUNT} typed + {COUNT} raw ({len(raw[0])} bytes each)"
+        f", type {type(raw[0]).__name__}"
+    )
 
 
 def main():

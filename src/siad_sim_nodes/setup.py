@@ -1,4 +1,5 @@
 """Packaging of siad_sim_nodes: an ament_python package (colcon) and a pip package."""
+
 from pathlib import Path
 
 from setuptools import find_packages, setup

@@ -14,9 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-
 from helpers import run_cli
-
 
 DASK = str(Path(sys.executable).with_name("dask"))
 SWEEP = ("sweep", "cmq-scale", "--values", "0:1.5:0.1", "--no-progress")
@@ -46,13 +44,23 @@ def cluster(tmp_path_factory):
     def start(*args, name):
         log = open(work / f"{name}.log", "w")
         logs.append(log)
-        processes.append(subprocess.Popen([DASK, *args], stdout=log, stderr=subprocess.STDOUT,
-                                          cwd=work, env=env))
+        processes.append(
+            subprocess.Popen([DASK, *args], stdout=log, stderr=subprocess.STDOUT, cwd=work, env=env)
+        )
         return processes[-1]
 
     try:
-        start("scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-              "--scheduler-file", str(scheduler_file), name="scheduler")
+        start(
+            "scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            "0",
+            "--no-dashboard",
+            "--scheduler-file",
+            str(scheduler_file),
+            name="scheduler",
+        )
         deadline = time.monotonic() + 60
         while not scheduler_file.exists() and time.monotonic() < deadline:
             time.sleep(0.1)
@@ -61,10 +69,25 @@ def cluster(tmp_path_factory):
         address = json.loads(scheduler_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
         for i in range(2):
-            start("worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
-                  "--host", "127.0.0.1", "--name", f"w{i}", "--local-directory", str(work),
-                  "--death-timeout", "60", name=f"worker{i}")
+            start(
+                "worker",
+                address,
+                "--nthreads",
+                "1",
+                "--no-nanny",
+                "--no-dashboard",
+                "--host",
+                "127.0.0.1",
+                "--name",
+                f"w{i}",
+                "--local-directory",
+                str(work),
+                "--death-timeout",
+                "60",
+                name=f"worker{i}",
+            )
         import distributed
+
         with distributed.Client(address, timeout="30s") as client:
             client.wait_for_workers(2, timeout=60)
             assert len(client.scheduler_info()["workers"]) == 2
@@ -79,8 +102,9 @@ def cluster(tmp_path_factory):
 def test_sweep_on_the_cluster_equals_the_local_run(cluster, tmp_path):
     address, workers = cluster
     remote_out, local_out = tmp_path / "dask.csv", tmp_path / "local.csv"
-    remote = run_cli(*SWEEP, "--scheduler", address, "--task-size", "4", "--out", remote_out,
-                     "--json", timeout=300)
+    remote = run_cli(
+        *SWEEP, "--scheduler", address, "--task-size", "4", "--out", remote_out, "--json", timeout=300
+    )
     assert remote.returncode == 0, remote.stderr
     assert f"[batch engine, {address}, 2 worker(s)" in remote.stderr
     local = run_cli(*SWEEP, "--jobs", "1", "--out", local_out, "--json", timeout=300)
@@ -94,8 +118,10 @@ def test_sweep_on_the_cluster_equals_the_local_run(cluster, tmp_path):
 def test_tasks_are_spread_over_both_workers(cluster):
     address, _ = cluster
     import distributed
+
     from siad_sim_nodes.batch.cases import random_cases
     from siad_sim_nodes.batch.executor import run_chunk
+
     cases = [(str(i), c) for i, c in enumerate(random_cases(8, 3))]
     with distributed.Client(address, timeout="30s") as client:
         futures = [client.submit(run_chunk, "batch", [item], pure=False) for item in cases]

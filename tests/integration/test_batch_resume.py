@@ -16,9 +16,7 @@ import subprocess
 import time
 
 import pytest
-
 from helpers import ROOT, SIAD_SIM, run_cli
-
 
 # 31 values x 2 SIADs; one case per task, so the run takes long enough to be killed midway
 SWEEP = ("sweep", "cmq-scale", "--values", "0:1.5:0.05", "--no-progress")
@@ -39,9 +37,12 @@ def keys_of(path):
 def kill_midway(out, extra=(), at_least=6, journal=None):
     """Start the sweep, SIGKILL it once `at_least` rows are on disk; the rows on disk then."""
     journal = journal or out
-    process = subprocess.Popen(SIAD_SIM + [*SWEEP, "--jobs", "1", "--task-size", "1", "--out",
-                                           str(out), *extra],
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT)
+    process = subprocess.Popen(
+        SIAD_SIM + [*SWEEP, "--jobs", "1", "--task-size", "1", "--out", str(out), *extra],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+    )
     deadline = time.monotonic() + 120
     try:
         while time.monotonic() < deadline and process.poll() is None:
@@ -124,8 +125,19 @@ def test_killed_parquet_sweep_resumes(tmp_path, uninterrupted):
 
 def test_engines_agree_through_the_command_line(tmp_path):
     batch = run_cli("sweep", "cmq-dmach", "--values", "0.25,1", "--siad", "tc", "--json")
-    reference = run_cli("sweep", "cmq-dmach", "--values", "0.25,1", "--siad", "tc", "--json",
-                        "--engine", "reference", "--jobs", "2")
+    reference = run_cli(
+        "sweep",
+        "cmq-dmach",
+        "--values",
+        "0.25,1",
+        "--siad",
+        "tc",
+        "--json",
+        "--engine",
+        "reference",
+        "--jobs",
+        "2",
+    )
     assert batch.returncode == 0 and reference.returncode == 0, batch.stderr + reference.stderr
     b, r = json.loads(batch.stdout), json.loads(reference.stdout)
     assert [p["engine"] for p in b] == ["batch"] * 2
@@ -137,6 +149,7 @@ def test_engines_agree_through_the_command_line(tmp_path):
 
 
 # --- bad input: exit status 2, one clear line, finished cases stay on disk ---------------------
+
 
 def one_line_error(done, *needles):
     assert done.returncode == 2, (done.returncode, done.stderr)
@@ -158,13 +171,11 @@ def test_unreachable_scheduler_exits_2_and_keeps_the_finished_rows(tmp_path, uni
     lines = uninterrupted.read_text().splitlines(keepends=True)
     out.write_text("".join(lines[:21]))  # 20 finished cases
     address = f"tcp://127.0.0.1:{free_port()}"
-    done = run_cli(*SWEEP, "--out", out, "--scheduler", address,
-                   "--connect-timeout", "1", timeout=120)
+    done = run_cli(*SWEEP, "--out", out, "--scheduler", address, "--connect-timeout", "1", timeout=120)
     one_line_error(done, "--scheduler", address, "cannot connect")
     assert out.read_text() == "".join(lines[:21])
     fresh = tmp_path / "fresh.csv"
-    done = run_cli(*SWEEP, "--out", fresh, "--scheduler", address,
-                   "--connect-timeout", "1", timeout=120)
+    done = run_cli(*SWEEP, "--out", fresh, "--scheduler", address, "--connect-timeout", "1", timeout=120)
     one_line_error(done, "cannot connect")
     assert not fresh.exists()  # nothing was finished: no empty file left behind
 
@@ -173,8 +184,9 @@ def test_unreachable_scheduler_exits_2_and_keeps_the_finished_rows(tmp_path, uni
 def test_unwritable_output_exits_2(tmp_path, where):
     blocker = tmp_path / "a-file"
     blocker.write_text("x")
-    out = {"parent-is-a-file": blocker / "out.csv", "directory": tmp_path,
-           "proc": "/proc/siad-sim-out.csv"}[where]
+    out = {"parent-is-a-file": blocker / "out.csv", "directory": tmp_path, "proc": "/proc/siad-sim-out.csv"}[
+        where
+    ]
     done = run_cli(*SWEEP, "--out", out)
     one_line_error(done, "--out", str(out))
 

@@ -19,10 +19,9 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
-
 from helpers import run_cli
-from siad_sim_nodes.core import CaseConfig, run_case
 
+from siad_sim_nodes.core import CaseConfig, run_case
 
 PAPER = {"isotensoid": 2.37, "tension_cone": 2.15}
 NOMINAL_TOLERANCE = 0.05
@@ -39,8 +38,12 @@ def run_json(*args):
 def nominal():
     """`siad-sim case --siad X --json` for iso, tc and none (3 processes, 2 at a time)."""
     with ThreadPoolExecutor(max_workers=2) as pool:
-        out = dict(zip(("iso", "tc", "none"),
-                       pool.map(lambda s: run_json("case", "--siad", s), ("iso", "tc", "none"))))
+        out = dict(
+            zip(
+                ("iso", "tc", "none"),
+                pool.map(lambda s: run_json("case", "--siad", s), ("iso", "tc", "none")),
+            )
+        )
     return out
 
 
@@ -54,8 +57,9 @@ def below(a, b):
 
 # --- case ---------------------------------------------------------------------------------
 
+
 def test_case_json_keys_and_types(nominal):
-    for name, summary in nominal.items():
+    for summary in nominal.values():
         assert {"mach_alpha_10", "time_alpha_10_s", "mach_final", "siad"} <= set(summary)
         assert summary["mach_alpha_10"] is None or isinstance(summary["mach_alpha_10"], float)
         assert summary["time_alpha_10_s"] is None or isinstance(summary["time_alpha_10_s"], float)
@@ -95,7 +99,7 @@ def test_aeroshell_alone_is_damped_to_mach_2_8_then_grows():
     result = run_case(CaseConfig(siad=None))
     env, mach = result.alpha_envelope_deg, result.mach
     onset = int(np.argmax(mach <= 2.8))
-    assert np.all(np.diff(env[:onset + 1]) <= 1e-6)
+    assert np.all(np.diff(env[: onset + 1]) <= 1e-6)
     assert env[onset] < env[0]
     samples = np.arange(2.8, mach[-1], -0.1)
     sampled = np.interp(-samples, -mach, env)  # mach decreases with time
@@ -113,18 +117,40 @@ def test_iso_and_tc_alpha_histories_are_identical_before_deployment():
     assert td == tc.trajectory.deploy_time
     k = int(round(td / 0.01))
     early = int(round((td - 0.1) / 0.01))
-    np.testing.assert_array_equal(iso.alpha_deg[:early + 1], tc.alpha_deg[:early + 1])
-    np.testing.assert_allclose(iso.alpha_deg[:k + 1], tc.alpha_deg[:k + 1], rtol=0, atol=1e-5)
-    np.testing.assert_array_equal(iso.mach[:k + 2], tc.mach[:k + 2])
-    assert np.max(np.abs(iso.alpha_deg[k + 200:k + 300] - tc.alpha_deg[k + 200:k + 300])) > 0.01
+    np.testing.assert_array_equal(iso.alpha_deg[: early + 1], tc.alpha_deg[: early + 1])
+    np.testing.assert_allclose(iso.alpha_deg[: k + 1], tc.alpha_deg[: k + 1], rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(iso.mach[: k + 2], tc.mach[: k + 2])
+    assert np.max(np.abs(iso.alpha_deg[k + 200 : k + 300] - tc.alpha_deg[k + 200 : k + 300])) > 0.01
 
 
 # --- validate -------------------------------------------------------------------------------
 
+
 def test_validate_cauchy_euler_json():
-    summary = run_json("validate", "cauchy-euler", "--mass", 0.08, "--iyy", 1.0e-5,
-                       "--diameter", 0.05, "--density", 1.2, "--ca", 1.6, "--cma", -0.15,
-                       "--cmq", 0.2, "--v0", 850, "--v1", 425, "--alpha0-deg", 5)
+    summary = run_json(
+        "validate",
+        "cauchy-euler",
+        "--mass",
+        0.08,
+        "--iyy",
+        1.0e-5,
+        "--diameter",
+        0.05,
+        "--density",
+        1.2,
+        "--ca",
+        1.6,
+        "--cma",
+        -0.15,
+        "--cmq",
+        0.2,
+        "--v0",
+        850,
+        "--v1",
+        425,
+        "--alpha0-deg",
+        5,
+    )
     assert {"max_abs_error_deg", "cycles"} <= set(summary)
     assert summary["max_abs_error_deg"] < 0.01
     assert summary["cycles"] == pytest.approx(4.40, abs=0.01)
@@ -150,16 +176,21 @@ def sweeps(tmp_path_factory):
     def one(item):
         parameter, values = item
         extra = ("--out", out) if parameter == "cmq-max" else ()
-        return parameter, run_json("sweep", parameter, "--values", ",".join(map(str, values)),
-                                   *extra)
+        return parameter, run_json("sweep", parameter, "--values", ",".join(map(str, values)), *extra)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
-        points = dict(pool.map(one, [("cmq-dalpha", SWEEPS["cmq-dalpha"]),
-                                     ("cmq-scale", SWEEPS["cmq-scale"]),
-                                     ("cmq-max", SWEEPS["cmq-max"]),
-                                     ("cmq-dmach", SWEEPS["cmq-dmach"])]))
-    table = {p: {(pt["siad"], pt["value"]): pt["mach_alpha_10"] for pt in pts}
-             for p, pts in points.items()}
+        points = dict(
+            pool.map(
+                one,
+                [
+                    ("cmq-dalpha", SWEEPS["cmq-dalpha"]),
+                    ("cmq-scale", SWEEPS["cmq-scale"]),
+                    ("cmq-max", SWEEPS["cmq-max"]),
+                    ("cmq-dmach", SWEEPS["cmq-dmach"]),
+                ],
+            )
+        )
+    table = {p: {(pt["siad"], pt["value"]): pt["mach_alpha_10"] for pt in pts} for p, pts in points.items()}
     return {"points": points, "table": table, "csv": out}
 
 
@@ -178,8 +209,9 @@ def test_sweep_json_and_csv(sweeps, nominal):
     assert len(points) == 2 * len(SWEEPS["cmq-max"])
     assert {p["siad"] for p in points} == set(SIADS)
     for p in points:
-        assert {"parameter", "value", "siad", "mach_alpha_10", "time_alpha_10_s",
-                "mach_final"} <= set(p) and p["parameter"] == "cmq-max"
+        assert {"parameter", "value", "siad", "mach_alpha_10", "time_alpha_10_s", "mach_final"} <= set(
+            p
+        ) and p["parameter"] == "cmq-max"
     with open(sweeps["csv"], newline="") as handle:
         rows = list(csv.DictReader(handle))
     assert len(rows) == len(points)
@@ -190,8 +222,7 @@ def test_sweep_json_and_csv(sweeps, nominal):
             assert float(row["mach_alpha_10"]) == pytest.approx(p["mach_alpha_10"], rel=1e-12)
     # the sweep's nominal point is the case command's: sweep runs the batch engine, case the
     # reference, which agree to 0.005 in M_alpha=10 (tests/test_batch_engine.py)
-    assert nominal_of(sweeps, "isotensoid") == pytest.approx(nominal["iso"]["mach_alpha_10"],
-                                                             abs=0.005)
+    assert nominal_of(sweeps, "isotensoid") == pytest.approx(nominal["iso"]["mach_alpha_10"], abs=0.005)
 
 
 @pytest.mark.slow
@@ -276,19 +307,70 @@ BAD_INPUT = {
     "dalpha-out-of-range": (["case", "--cmq-dalpha", "30"], ["--cmq-dalpha", "accepted", "[0, 20]"]),
     "empty-values": (["sweep", "cmq-max", "--values", ""], ["--values", "accepted", "list of numbers"]),
     "blank-item": (["sweep", "cmq-max", "--values", "1,,2"], ["--values", "accepted"]),
-    "non-numeric-values": (["sweep", "cmq-scale", "--values", "0.5,half"], ["--values", "'half'", "accepted"]),
-    "sweep-value-out-of-range": (["sweep", "cmq-dalpha", "--values", "1,25"],
-                                 ["cmq-dalpha", "25", "accepted", "[0.0, 20.0]"]),
+    "non-numeric-values": (
+        ["sweep", "cmq-scale", "--values", "0.5,half"],
+        ["--values", "'half'", "accepted"],
+    ),
+    "sweep-value-out-of-range": (
+        ["sweep", "cmq-dalpha", "--values", "1,25"],
+        ["cmq-dalpha", "25", "accepted", "[0.0, 20.0]"],
+    ),
     "unknown-sweep": (["sweep", "cmq-foo", "--values", "1"], ["parameter", "cmq-max", "cmq-dalpha"]),
     "sweep-siad": (["sweep", "cmq-max", "--values", "1", "--siad", "iso,none"], ["--siad", "iso", "tc"]),
-    "validate-negative-mass": (["validate", "cauchy-euler", "--mass", "-1", "--iyy", "1e-5",
-                                "--diameter", "0.05", "--density", "1.2", "--ca", "1.6",
-                                "--cma", "-0.15", "--cmq", "0", "--v0", "850", "--v1", "425",
-                                "--alpha0-deg", "5"], ["--mass", "accepted", "> 0"]),
-    "validate-v1-above-v0": (["validate", "cauchy-euler", "--mass", "0.08", "--iyy", "1e-5",
-                              "--diameter", "0.05", "--density", "1.2", "--ca", "1.6",
-                              "--cma", "-0.15", "--cmq", "0", "--v0", "425", "--v1", "850",
-                              "--alpha0-deg", "5"], ["v1", "accepted"]),
+    "validate-negative-mass": (
+        [
+            "validate",
+            "cauchy-euler",
+            "--mass",
+            "-1",
+            "--iyy",
+            "1e-5",
+            "--diameter",
+            "0.05",
+            "--density",
+            "1.2",
+            "--ca",
+            "1.6",
+            "--cma",
+            "-0.15",
+            "--cmq",
+            "0",
+            "--v0",
+            "850",
+            "--v1",
+            "425",
+            "--alpha0-deg",
+            "5",
+        ],
+        ["--mass", "accepted", "> 0"],
+    ),
+    "validate-v1-above-v0": (
+        [
+            "validate",
+            "cauchy-euler",
+            "--mass",
+            "0.08",
+            "--iyy",
+            "1e-5",
+            "--diameter",
+            "0.05",
+            "--density",
+            "1.2",
+            "--ca",
+            "1.6",
+            "--cma",
+            "-0.15",
+            "--cmq",
+            "0",
+            "--v0",
+            "425",
+            "--v1",
+            "850",
+            "--alpha0-deg",
+            "5",
+        ],
+        ["v1", "accepted"],
+    ),
 }
 
 
@@ -296,8 +378,7 @@ BAD_INPUT = {
 def bad_input_runs():
     """Every BAD_INPUT command in its own process, two at a time (each pays the ~1 s import)."""
     with ThreadPoolExecutor(max_workers=2) as pool:
-        return dict(zip(BAD_INPUT, pool.map(lambda c: run_cli(*BAD_INPUT[c][0], timeout=120),
-                                            BAD_INPUT)))
+        return dict(zip(BAD_INPUT, pool.map(lambda c: run_cli(*BAD_INPUT[c][0], timeout=120), BAD_INPUT)))
 
 
 @pytest.mark.parametrize("case", sorted(BAD_INPUT))

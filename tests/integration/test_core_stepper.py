@@ -23,21 +23,21 @@ import math
 
 import numpy as np
 import pytest
+
 from siad_sim_nodes.core import CaseConfig, run_case
 from siad_sim_nodes.core import simulation as sim
-from siad_sim_nodes.errors import IntegrationError
 from siad_sim_nodes.core.pitch import integrate_pitch
 from siad_sim_nodes.core.stepper import StepSimulation
 from siad_sim_nodes.core.vehicle import CONFIG_AEROSHELL, CONFIG_SIAD
+from siad_sim_nodes.errors import IntegrationError
 
-
-MACH_TOLERANCE = 1e-4          # brief; measured 1.9e-6
+MACH_TOLERANCE = 1e-4  # brief; measured 1.9e-6
 CROSSING_TIME_TOLERANCE_S = 1e-3  # measured 2.1e-4 s (none, 69 s of flight; iso and tc 1.8e-5 s):
 # the gap is run_case's own phase error (solve_ivp steps across coefficient kinks), ~1e-3
 # of one 0.3 s period; 1e-3 s is 0.001 Mach at the aeroshell's deceleration.
-RMS_TO_CROSSING_DEG = 1e-3     # measured 9.3e-5 (iso), 2.3e-4 (none: 69 s, the most cycles);
+RMS_TO_CROSSING_DEG = 1e-3  # measured 9.3e-5 (iso), 2.3e-4 (none: 69 s, the most cycles);
 # both integrators run at rtol 1e-6, whose phase error grows with the cycles flown
-RMS_WHOLE_RUN_DEG = 5e-3       # measured 9.1e-4
+RMS_WHOLE_RUN_DEG = 5e-3  # measured 9.1e-4
 STEPPER_VS_CONVERGED_DEG = 1e-5  # measured 4.3e-6
 REFERENCE_VS_CONVERGED_DEG = 1e-3  # measured 9.2e-5 (iso), 2.3e-4 (none)
 
@@ -58,8 +58,7 @@ def step_through(config):
     return np.array(times), np.array(mach), np.array(alpha), stepper
 
 
-@pytest.fixture(scope="module", params=["isotensoid", "tension_cone", None],
-                ids=["iso", "tc", "none"])
+@pytest.fixture(scope="module", params=["isotensoid", "tension_cone", None], ids=["iso", "tc", "none"])
 def pair(request):
     config = CaseConfig(siad=request.param)
     return config, run_case(config), step_through(config)
@@ -96,8 +95,9 @@ def test_alpha_history_agrees(pair):
 def test_stepper_is_the_closer_to_a_converged_solution(pair):
     config, ref, (times, _, alpha, _) = pair
     nodes = sim.pitch_nodes(ref.trajectory, sim.build_vehicle(config))
-    converged = integrate_pitch(nodes, math.radians(config.initial.alpha_deg), 0.0,
-                                rtol=1e-9, atol=1e-16, t_stop=ref.time_alpha_limit)
+    converged = integrate_pitch(
+        nodes, math.radians(config.initial.alpha_deg), 0.0, rtol=1e-9, atol=1e-16, t_stop=ref.time_alpha_limit
+    )
     n = converged.alpha.size
     truth = np.degrees(converged.alpha)
     assert rms(np.degrees(alpha[:n]) - truth) < STEPPER_VS_CONVERGED_DEG
@@ -119,8 +119,9 @@ def test_command_and_end_behaviour():
 
 
 def test_instant_inflation_reaches_the_siad_configuration():
-    stepper = StepSimulation(CaseConfig(siad="tc", inflation_duration=0.0,
-                                        end=sim.EndConditions(max_time=0.02)))
+    stepper = StepSimulation(
+        CaseConfig(siad="tc", inflation_duration=0.0, end=sim.EndConditions(max_time=0.02))
+    )
     stepper.command_siad()
     assert stepper.advance().configuration == CONFIG_SIAD
 

@@ -10,21 +10,26 @@ import pytest
 from siad_sim_nodes import cli
 from siad_sim_nodes.paper import figures as paper
 
-FIGURES = ["fig05_composite_cmq.png", "fig06_cauchy_euler.png", "fig07_aeroshell_alpha.png",
-           "fig09_nominal_alpha.png", "fig10_cmq_cap.png", "fig11_cmq_scale.png",
-           "fig12_cmq_dmach.png", "fig13_cmq_dalpha.png"]
+FIGURES = [
+    "fig05_composite_cmq.png",
+    "fig06_cauchy_euler.png",
+    "fig07_aeroshell_alpha.png",
+    "fig09_nominal_alpha.png",
+    "fig10_cmq_cap.png",
+    "fig11_cmq_scale.png",
+    "fig12_cmq_dmach.png",
+    "fig13_cmq_dalpha.png",
+]
 # A reduced sweep (each value runs both SIADs): 14 sweep cases instead of the figures' 74,
 # still enough for every statement of the results table.
-REDUCED = {"cmq-max": [0.18, 1.5], "cmq-scale": [0.0, 0.5], "cmq-dmach": [1.0],
-           "cmq-dalpha": [0.0, 2.0]}
+REDUCED = {"cmq-max": [0.18, 1.5], "cmq-scale": [0.0, 0.5], "cmq-dmach": [1.0], "cmq-dalpha": [0.0, 2.0]}
 
 
 @pytest.fixture(scope="module")
 def regenerated(tmp_path_factory):
     out = tmp_path_factory.mktemp("paper")
     calls = []
-    written = paper.regenerate(out, progress=lambda done, total: calls.append((done, total)),
-                               values=REDUCED)
+    written = paper.regenerate(out, progress=lambda done, total: calls.append((done, total)), values=REDUCED)
     return out, written, calls
 
 
@@ -34,6 +39,7 @@ def test_every_figure_and_table_is_written(regenerated):
     out, written, _ = regenerated
     assert [p.name for p in written] == FIGURES + ["results.md", "results.csv"]
     import matplotlib.image as mpimg
+
     for name in FIGURES:
         path = out / name
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -68,9 +74,14 @@ def test_results_table_puts_the_paper_beside_ours(regenerated):
     assert abs(float(iso[2]) - 2.37) <= 0.05 and abs(float(tc[2]) - 2.15) <= 0.05
     assert "no number" in by_name["aeroshell only: damped above Mach 2.8, unstable below"][1]
     # every statement the reduced sweep can check is there and holds
-    for quantity in ("cap C_mq,max >= 1.5", "tension cone, C_mq,max = 0.18 (Murman)",
-                     "Delta Mach = 1", "larger Delta alpha", "scale lambda from 0 to 1",
-                     "tension cone reaches 10 deg at a lower Mach than the isotensoid"):
+    for quantity in (
+        "cap C_mq,max >= 1.5",
+        "tension cone, C_mq,max = 0.18 (Murman)",
+        "Delta Mach = 1",
+        "larger Delta alpha",
+        "scale lambda from 0 to 1",
+        "tension cone reaches 10 deg at a lower Mach than the isotensoid",
+    ):
         assert by_name[quantity][3] == "yes", by_name[quantity]
     assert all(row[3] == "yes" for row in rows), [r for r in rows if r[3] != "yes"]
     # markdown: one table row per CSV row, pipes in cells escaped

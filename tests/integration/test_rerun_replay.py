@@ -17,9 +17,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from bagfactory import (ALPHA_LIMIT_EXCEEDED, SIAD_INFLATION_START, write_foreign_bag, write_run_bag,
-                        write_truncated_bag)
+from bagfactory import (
+    ALPHA_LIMIT_EXCEEDED,
+    SIAD_INFLATION_START,
+    write_foreign_bag,
+    write_run_bag,
+    write_truncated_bag,
+)
 
 rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402
@@ -37,8 +41,14 @@ def replay_argv() -> list[str]:
 
 
 def replay(*args, timeout=300, env=None):
-    return subprocess.run(replay_argv() + [str(a) for a in args], capture_output=True, text=True,
-                          timeout=timeout, cwd=ROOT, env=env)
+    return subprocess.run(
+        replay_argv() + [str(a) for a in args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=ROOT,
+        env=env,
+    )
 
 
 def bag_pitch(path):
@@ -73,9 +83,14 @@ def rrd_texts(path, entity=S.EVENT_LOG):
     out = []
     for chunk in RrdReader(str(path)).stream().filter(content=entity, is_static=False).to_chunks():
         batch = chunk.to_record_batch()
-        out += [(t, text[0], level[0]) for t, text, level in
-                zip(batch.column(S.TIMELINE).cast("int64").to_pylist(), batch.column("TextLog:text").to_pylist(),
-                    batch.column("TextLog:level").to_pylist())]
+        out += [
+            (t, text[0], level[0])
+            for t, text, level in zip(
+                batch.column(S.TIMELINE).cast("int64").to_pylist(),
+                batch.column("TextLog:text").to_pylist(),
+                batch.column("TextLog:level").to_pylist(),
+            )
+        ]
     return sorted(out)
 
 
@@ -187,8 +202,9 @@ def test_recording_is_reproducible_and_has_no_wall_clock(replayed, run_bag, tmp_
     assert done.returncode == 0, done.stderr
     (recording_again,) = RrdReader(str(again)).recordings()
     assert recording_again.recording_id == recording.recording_id
-    compare = subprocess.run(RERUN + ["rrd", "compare", str(out), str(again)], capture_output=True,
-                             text=True, timeout=120)
+    compare = subprocess.run(
+        RERUN + ["rrd", "compare", str(out), str(again)], capture_output=True, text=True, timeout=120
+    )
     assert compare.returncode == 0, compare.stdout + compare.stderr
 
 
@@ -216,6 +232,7 @@ def test_alpha_limit_option_and_bare_mcap(tmp_path):
 
 # --- bad input: exit status 2 and one clear line --------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def bad_inputs(run_bag, tmp_path_factory):
     root = tmp_path_factory.mktemp("bad")
@@ -230,16 +247,27 @@ def bad_inputs(run_bag, tmp_path_factory):
         "folder that is not a bag": (root / "not_a_bag", "not a rosbag2 recording: no metadata.yaml"),
         "truncated MCAP (bag folder)": (truncated, "truncated MCAP"),
         "truncated MCAP (file)": (next(truncated.glob("*.mcap")), "truncated MCAP"),
-        "bag from another project": (root / "foreign",
-                                     "not a siad-sim recording: no /attitude/pitch of type siad_msgs/msg/PitchState"),
+        "bag from another project": (
+            root / "foreign",
+            "not a siad-sim recording: no /attitude/pitch of type siad_msgs/msg/PitchState",
+        ),
         "pitch topic of another type": (root / "wrong_type", "/attitude/pitch has type std_msgs/msg/Float64"),
         "not an MCAP file": (root / "garbage.mcap", "not an MCAP file"),
     }
 
 
-@pytest.mark.parametrize("case", ["missing path", "folder that is not a bag", "truncated MCAP (bag folder)",
-                                  "truncated MCAP (file)", "bag from another project",
-                                  "pitch topic of another type", "not an MCAP file"])
+@pytest.mark.parametrize(
+    "case",
+    [
+        "missing path",
+        "folder that is not a bag",
+        "truncated MCAP (bag folder)",
+        "truncated MCAP (file)",
+        "bag from another project",
+        "pitch topic of another type",
+        "not an MCAP file",
+    ],
+)
 def test_bad_input_exits_2_with_one_line(bad_inputs, case, tmp_path):
     path, phrase = bad_inputs[case]
     out = tmp_path / "out.rrd"
@@ -253,12 +281,15 @@ def test_bad_input_exits_2_with_one_line(bad_inputs, case, tmp_path):
     assert not out.exists() or out.stat().st_size == 0
 
 
-@pytest.mark.parametrize("args, phrase", [
-    (["--web-port", "0"], "--web-port"),
-    (["--connect", "no/such host"], "not a viewer address"),
-    (["--alpha-limit", "95"], "--alpha-limit"),
-    (["--spawn", "--web"], "not allowed with argument"),
-])
+@pytest.mark.parametrize(
+    "args, phrase",
+    [
+        (["--web-port", "0"], "--web-port"),
+        (["--connect", "no/such host"], "not a viewer address"),
+        (["--alpha-limit", "95"], "--alpha-limit"),
+        (["--spawn", "--web"], "not allowed with argument"),
+    ],
+)
 def test_bad_options_exit_2_with_one_line(run_bag, args, phrase):
     done = replay(run_bag.path, *args)
     assert done.returncode == 2, (done.stdout, done.stderr)
@@ -283,6 +314,7 @@ def test_unwritable_rrd_exits_2(run_bag, tmp_path):
 
 
 # --- --web: served on 127.0.0.1 only ------------------------------------------------------------
+
 
 def _free_port():
     with socket.socket() as sock:
@@ -310,12 +342,18 @@ def test_web_serves_the_viewer_on_localhost_until_interrupted(tmp_path):
     run = write_run_bag(tmp_path / "short", t_end=5.0)
     bag = run.path
     web_port, grpc_port = _free_port(), _free_port()
-    process = subprocess.Popen(replay_argv() + [str(bag), "--web", "--web-port", str(web_port),
-                                                "--grpc-port", str(grpc_port)],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    process = subprocess.Popen(
+        replay_argv() + [str(bag), "--web", "--web-port", str(web_port), "--grpc-port", str(grpc_port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
     try:
         line = process.stdout.readline()
-        assert f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy" in line
+        assert (
+            f"http://127.0.0.1:{web_port}/?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc_port}%2Fproxy" in line
+        )
         with urllib.request.urlopen(f"http://127.0.0.1:{web_port}/", timeout=30) as page:
             assert page.status == 200 and b"<html" in page.read().lower()
         for port in (web_port, grpc_port):

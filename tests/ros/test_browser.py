@@ -12,7 +12,6 @@ import os
 from pathlib import Path
 
 import pytest
-
 from bagfactory import write_run_bag
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -20,9 +19,11 @@ ROOT = Path(__file__).resolve().parents[2]
 pytestmark = [
     pytest.mark.browser,
     pytest.mark.slow,
-    pytest.mark.skipif(os.environ.get("SIAD_SIM_BROWSER_TESTS") != "1",
-                       reason="opt-in browser test (issue: 'an opt-in test repeats that check'): "
-                              "set SIAD_SIM_BROWSER_TESTS=1 to run it"),
+    pytest.mark.skipif(
+        os.environ.get("SIAD_SIM_BROWSER_TESTS") != "1",
+        reason="opt-in browser test (issue: 'an opt-in test repeats that check'): "
+        "set SIAD_SIM_BROWSER_TESTS=1 to run it",
+    ),
 ]
 
 
@@ -37,8 +38,10 @@ def test_web_viewer_draws_the_alpha_plot(tmp_path):
     tool = _screenshot_tool()
     chromium = tool.chromium_path()
     if chromium is None:
-        pytest.fail("SIAD_SIM_BROWSER_TESTS=1 but there is no `chromium` on PATH "
-                    "(apt-get install -y chromium, or run tools/screenshot_rerun.py)")
+        pytest.fail(
+            "SIAD_SIM_BROWSER_TESTS=1 but there is no `chromium` on PATH "
+            "(apt-get install -y chromium, or run tools/screenshot_rerun.py)"
+        )
     run = write_run_bag(tmp_path / "bag", t_end=40.0)
     out = tmp_path / "viewer.png"
     with tool.serve_replay(run.path) as served:
@@ -53,8 +56,10 @@ def test_web_viewer_draws_the_alpha_plot(tmp_path):
     assert any(f"{run.counts['/attitude/pitch']} alpha samples" in line for line in served.output)
 
     # and the check itself tells a blank page from a drawn one
-    from PIL import Image
     import io
+
+    from PIL import Image
+
     blank = io.BytesIO()
     Image.new("RGB", tuple(tool.WINDOW), (13, 16, 17)).save(blank, format="PNG")
     assert not tool.plot_drawn(blank.getvalue())["drawn"]

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from helpers import ROOT, SIAD_SIM, run_cli
 
 SCENARIOS = ROOT / "scenarios" / "graph"
@@ -38,6 +37,7 @@ def recorded_messages(out: Path):
     publishers, so the sort compares what each publisher sent, not the arrival order.
     """
     from siad_sim_nodes.recording.bag import open_bag
+
     per_topic = defaultdict(list)
     for message in open_bag(out / "bag").messages():
         per_topic[message.topic].append((message.publish_time, bytes(message.data)))
@@ -72,6 +72,7 @@ def test_graph_agrees_with_core(tmp_path, siad):
     """
     from siad_sim_nodes.core import CaseConfig, run_case
     from siad_sim_nodes.graph.summary import pitch_history
+
     result, summary, out = graph_run(tmp_path, SCENARIOS / f"oracle_{siad}.yaml")
     assert result.returncode == 0, result.stderr
     core = run_case(CaseConfig(siad=siad))
@@ -100,14 +101,18 @@ def test_separate_processes_and_identical_modes(tmp_path):
         pids = {p["name"]: p["pid"] for p in summary["processes"]}
         assert len(set(pids.values())) == len(pids)
         assert {"deploy_logic", "recorder"} <= set(pids)
-        node_pids = {json.loads(p.read_text())["node"]: json.loads(p.read_text())["pid"]
-                     for p in (out / "stats").glob("*.json")}
+        node_pids = {
+            json.loads(p.read_text())["node"]: json.loads(p.read_text())["pid"]
+            for p in (out / "stats").glob("*.json")
+        }
         assert node_pids["siad_deploy_logic"] != node_pids["siad_aero"]
         if name == "per_node":
             assert len(set(node_pids.values())) == len(node_pids) == 6
         else:
-            sim = {node_pids[n] for n in ("siad_clock", "siad_trajectory", "siad_aero",
-                                          "siad_attitude", "siad_sensors")}
+            sim = {
+                node_pids[n]
+                for n in ("siad_clock", "siad_trajectory", "siad_aero", "siad_attitude", "siad_sensors")
+            }
             assert len(sim) == 1
     reference = recorded_messages(runs["composed_a"][1])
     assert sum(len(v) for v in reference.values()) > 5000
@@ -121,7 +126,7 @@ def test_separate_processes_and_identical_modes(tmp_path):
 def test_outside_node_receives_topics(tmp_path, ros_domain):
     """An rclpy node outside the graph, in the run's domain, hears trajectory, coefficient
     and pitch messages during a run."""
-    script = r'''
+    script = r"""
 import sys, time, rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -130,18 +135,29 @@ rclpy.init()
 node = Node("outside_listener")
 got = {"traj": 0, "aero": 0, "pitch": 0}
 qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-node.create_subscription(TrajectoryState, "/trajectory/state", lambda m: got.__setitem__("traj", got["traj"] + 1), qos)
-node.create_subscription(AeroCoefficients, "/aero/coefficients", lambda m: got.__setitem__("aero", got["aero"] + 1), qos)
-node.create_subscription(PitchState, "/attitude/pitch", lambda m: got.__setitem__("pitch", got["pitch"] + 1), qos)
+def counter(key):
+    return lambda m: got.__setitem__(key, got[key] + 1)
+node.create_subscription(TrajectoryState, "/trajectory/state", counter("traj"), qos)
+node.create_subscription(AeroCoefficients, "/aero/coefficients", counter("aero"), qos)
+node.create_subscription(PitchState, "/attitude/pitch", counter("pitch"), qos)
 deadline = time.time() + float(sys.argv[1])
 while time.time() < deadline and min(got.values()) < 50:
     rclpy.spin_once(node, timeout_sec=0.1)
 print(got["traj"], got["aero"], got["pitch"])
-'''
+"""
     listener = subprocess.Popen([sys.executable, "-c", script, "120"], stdout=subprocess.PIPE, text=True)
     try:
-        result = run_cli("run", SCENARIOS / "long_noisy_iso.yaml", "--out", tmp_path / "run",
-                         "--ros-domain", ros_domain, "--no-rrd", "--json", timeout=400)
+        result = run_cli(
+            "run",
+            SCENARIOS / "long_noisy_iso.yaml",
+            "--out",
+            tmp_path / "run",
+            "--ros-domain",
+            ros_domain,
+            "--no-rrd",
+            "--json",
+            timeout=400,
+        )
         assert result.returncode == 0, result.stderr
         output, _ = listener.communicate(timeout=130)
     finally:
@@ -152,9 +168,13 @@ print(got["traj"], got["aero"], got["pitch"])
 
 def start_run(tmp_path, scenario, *extra):
     out = tmp_path / "run"
-    process = subprocess.Popen(SIAD_SIM + ["run", str(scenario), "--out", str(out), "--json",
-                                           "--no-rrd", *extra],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    process = subprocess.Popen(
+        SIAD_SIM + ["run", str(scenario), "--out", str(out), "--json", "--no-rrd", *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
     deadline = time.time() + 60
     while not (out / "processes.json").exists():
         assert process.poll() is None, process.communicate()
@@ -178,6 +198,7 @@ def wait_for_steps(out, info, steps=300, timeout=60):
 
 def assert_readable_recording(out):
     from siad_sim_nodes.recording.bag import open_bag
+
     bag = open_bag(out / "bag")
     assert bag.topics["/attitude/pitch"].message_count > 100
 
@@ -216,20 +237,23 @@ def test_ctrl_c_stops_the_run(tmp_path):
     assert pids_alive([p["pid"] for p in info["processes"].values()]) == []
 
 
-@pytest.mark.parametrize("text, key", [
-    ("siad: [isotensoid\n", "scenario"),                       # malformed YAML
-    ("seed: 1\nwarp_drive: true\n", "warp_drive"),              # unknown key
-    ("rates: {physics_hz: fast}\n", "rates.physics_hz"),        # wrong type
-    ("damping: {scale: -2}\n", "damping.scale"),                # out of range
-    ("deploy_logic: {policy: hope}\n", "deploy_logic.policy"),  # not an accepted value
-])
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ("siad: [isotensoid\n", "scenario"),  # malformed YAML
+        ("seed: 1\nwarp_drive: true\n", "warp_drive"),  # unknown key
+        ("rates: {physics_hz: fast}\n", "rates.physics_hz"),  # wrong type
+        ("damping: {scale: -2}\n", "damping.scale"),  # out of range
+        ("deploy_logic: {policy: hope}\n", "deploy_logic.policy"),  # not an accepted value
+    ],
+)
 def test_bad_scenario_is_rejected_before_start(tmp_path, text, key):
     scenario = tmp_path / "bad.yaml"
     scenario.write_text(text)
     out = tmp_path / "never"
     result = run_cli("run", scenario, "--out", out)
     assert result.returncode == 2
-    lines = [l for l in result.stderr.splitlines() if l.strip()]
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1, result.stderr
     assert str(scenario) in lines[0] and key in lines[0] and "accepted" in lines[0]
     assert "Traceback" not in result.stderr

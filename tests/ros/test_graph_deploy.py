@@ -7,10 +7,8 @@ from __future__ import annotations
 import csv
 
 import pytest
-
 from helpers import ROOT, run_cli
 from test_graph import SCENARIOS, graph_run
-
 
 
 def command_events(summary):
@@ -46,8 +44,9 @@ def test_graph_campaign_matches_in_process(tmp_path):
     rows = {}
     for engine, extra in (("graph", ["--graph"]), ("inprocess", [])):
         out = tmp_path / engine
-        result = run_cli("campaign", scenario, "--runs", 5, "--out", out, "--no-progress", *extra,
-                         timeout=900)
+        result = run_cli(
+            "campaign", scenario, "--runs", 5, "--out", out, "--no-progress", *extra, timeout=900
+        )
         assert result.returncode == 0, result.stderr
         with open(out / "runs.csv") as handle:
             rows[engine] = list(csv.DictReader(handle))

@@ -26,8 +26,7 @@ from rosbags.highlevel import AnyReader
 from siad_sim_nodes.interface import topics
 from siad_sim_nodes.recording import bag
 
-
-SYNTHETIC = r'''
+SYNTHETIC = r"""
 import json, math, sys, time
 import rclpy
 from rclpy.duration import Duration
@@ -81,7 +80,7 @@ hashes = {t: str(i.topic_type_hash) for t in pubs for i in node.get_publishers_i
 print(json.dumps({"sent": sent, "hashes": hashes}), flush=True)
 for p in pubs.values():
     p.wait_for_all_acked(Duration(seconds=10))
-'''
+"""
 
 
 _started: list[subprocess.Popen] = []
@@ -99,10 +98,21 @@ def _end_started_processes():
 
 
 def start_recorder(folder, flush_interval_s=0.2):
-    process = subprocess.Popen([sys.executable, "-m", "siad_sim_nodes.nodes.recorder", "--ros-args",
-                                "-p", f"output_dir:={folder}",
-                                "-p", f"flush_interval_s:={flush_interval_s}"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "siad_sim_nodes.nodes.recorder",
+            "--ros-args",
+            "-p",
+            f"output_dir:={folder}",
+            "-p",
+            f"flush_interval_s:={flush_interval_s}",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     _started.append(process)
     return process
 
@@ -110,9 +120,13 @@ def start_recorder(folder, flush_interval_s=0.2):
 def start_synthetic(tmp_path, steps, period=0.001, pause_after=0):
     script = tmp_path / "synthetic.py"
     script.write_text(SYNTHETIC)
-    process = subprocess.Popen([sys.executable, str(script), str(steps), str(period),
-                                str(pause_after)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [sys.executable, str(script), str(steps), str(period), str(pause_after)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     _started.append(process)
     return process
 
@@ -130,8 +144,9 @@ class StatusWatcher:
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node("test_status_watcher", context=self.context)
         self.latest = None
-        qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        qos = QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+        )
         self.node.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self._on, qos)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -153,6 +168,7 @@ class StatusWatcher:
 
     def close(self):
         import rclpy
+
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
 
@@ -165,8 +181,9 @@ def watcher(ros_domain):
 
 
 def received_all(expected):
-    return lambda status: all(dict(zip(status.topics, status.counts)).get(t, 0) >= n
-                              for t, n in expected.items())
+    return lambda status: all(
+        dict(zip(status.topics, status.counts)).get(t, 0) >= n for t, n in expected.items()
+    )
 
 
 def finish(process, sig=signal.SIGINT, timeout=30):
@@ -329,8 +346,16 @@ def test_play_publishes_only_the_chosen_topics(tmp_path, watcher):
 
     replay = tmp_path / "replay"
     recorder = start_recorder(replay)
-    result = run_cli("play", original, "--topics", f"{topics.PITCH},{topics.VEHICLE_EVENTS}",
-                     "--rate", "20", "--wait", "30")
+    result = run_cli(
+        "play",
+        original,
+        "--topics",
+        f"{topics.PITCH},{topics.VEHICLE_EVENTS}",
+        "--rate",
+        "20",
+        "--wait",
+        "30",
+    )
     assert result.returncode == 0, result.stderr
     expected = {topics.PITCH: sent[topics.PITCH], topics.VEHICLE_EVENTS: sent[topics.VEHICLE_EVENTS]}
     watcher.wait_for(received_all(expected), f"counts {expected}")
@@ -339,11 +364,14 @@ def test_play_publishes_only_the_chosen_topics(tmp_path, watcher):
     assert counts == {**expected, topics.CLOCK: sent[topics.CLOCK]}
 
 
-@pytest.mark.parametrize("arguments, complaint", [
-    (["-p", "flush_interval_s:=0"], "flush_interval_s"),
-    (["-p", "topics:=[/not/a/topic]"], "topics"),
-    (["-p", "output_dir:=EXISTING"], "never overwritten"),
-])
+@pytest.mark.parametrize(
+    "arguments, complaint",
+    [
+        (["-p", "flush_interval_s:=0"], "flush_interval_s"),
+        (["-p", "topics:=[/not/a/topic]"], "topics"),
+        (["-p", "output_dir:=EXISTING"], "never overwritten"),
+    ],
+)
 def test_recorder_rejects_bad_parameters_with_status_2(tmp_path, ros_domain, arguments, complaint):
     existing = tmp_path / "existing"
     existing.mkdir()
@@ -351,9 +379,13 @@ def test_recorder_rejects_bad_parameters_with_status_2(tmp_path, ros_domain, arg
     arguments = [a.replace("EXISTING", str(existing)) for a in arguments]
     if not any(a.startswith("output_dir") for a in arguments):
         arguments += ["-p", f"output_dir:={tmp_path / 'new'}"]
-    result = subprocess.run([sys.executable, "-m", "siad_sim_nodes.nodes.recorder", "--ros-args",
-                             *arguments], capture_output=True, text=True, timeout=60,
-                            env=os.environ.copy())
+    result = subprocess.run(
+        [sys.executable, "-m", "siad_sim_nodes.nodes.recorder", "--ros-args", *arguments],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=os.environ.copy(),
+    )
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and complaint in lines[0]

@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from helpers import run_cli
 
 pytestmark = pytest.mark.slow
@@ -22,8 +21,16 @@ def nominal_run(tmp_path_factory):
 
 
 def test_replay_reproduces_the_recorded_commands(nominal_run, tmp_path):
-    result = run_cli("run", "--replay-sensors", nominal_run / "bag", "--out", tmp_path / "replay",
-                     "--no-rrd", "--json", timeout=400)
+    result = run_cli(
+        "run",
+        "--replay-sensors",
+        nominal_run / "bag",
+        "--out",
+        tmp_path / "replay",
+        "--no-rrd",
+        "--json",
+        timeout=400,
+    )
     assert result.returncode == 0, result.stderr
     replay = json.loads(result.stdout)["replay"]
     assert replay["differences"] == []
@@ -35,8 +42,17 @@ def test_replay_reproduces_the_recorded_commands(nominal_run, tmp_path):
 def test_a_changed_threshold_is_reported(nominal_run, tmp_path):
     scenario = tmp_path / "lower_guard.yaml"
     scenario.write_text("deploy_logic: {policy: combined, alpha_guard_deg: 3.0}\n")
-    result = run_cli("run", scenario, "--replay-sensors", nominal_run / "bag",
-                     "--out", tmp_path / "replay", "--no-rrd", "--json", timeout=400)
+    result = run_cli(
+        "run",
+        scenario,
+        "--replay-sensors",
+        nominal_run / "bag",
+        "--out",
+        tmp_path / "replay",
+        "--no-rrd",
+        "--json",
+        timeout=400,
+    )
     assert result.returncode == 1, result.stderr
     differences = json.loads(result.stdout)["replay"]["differences"]
     assert [d["command"] for d in differences] == ["PARACHUTE_DEPLOY"]

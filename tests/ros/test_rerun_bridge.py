@@ -16,31 +16,48 @@ import time
 
 import numpy as np
 import pytest
-
 from bagfactory import write_run_bag
 from helpers import has_ros
 
-pytestmark = [pytest.mark.ros,
-              pytest.mark.skipif(not has_ros(), reason="needs the ROS 2 environment (run through tools/env.sh)")]
+pytestmark = [
+    pytest.mark.ros,
+    pytest.mark.skipif(not has_ros(), reason="needs the ROS 2 environment (run through tools/env.sh)"),
+]
 
 
 @pytest.mark.slow
 def test_bridge_logs_what_it_receives(tmp_path, ros_domain):
     import rclpy
+    from test_rerun_replay import rrd_series, rrd_texts
 
     from siad_sim_nodes.interface import topics as T
-    from siad_sim_nodes.nodes.rerun_bridge import _msg_class
     from siad_sim_nodes.nodes.lockstep import qos_for
+    from siad_sim_nodes.nodes.rerun_bridge import _msg_class
     from siad_sim_nodes.visualization import series as S
     from siad_sim_nodes.visualization.bagreader import open_bag
-    from test_rerun_replay import rrd_series, rrd_texts
 
     run = write_run_bag(tmp_path / "bag", t_end=23.0)  # deploy at 7.15 s, |alpha| > 10 deg at ~22.4 s
     live_rrd, stats = tmp_path / "live.rrd", tmp_path / "bridge.json"
-    bridge = subprocess.Popen([sys.executable, "-m", "siad_sim_nodes.nodes.rerun_bridge", "--ros-args",
-                               "-p", "viewer:=none", "-p", f"rrd:={live_rrd}", "-p", f"stats_file:={stats}",
-                               "-p", "flush_period_s:=0.05"],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+    bridge = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "siad_sim_nodes.nodes.rerun_bridge",
+            "--ros-args",
+            "-p",
+            "viewer:=none",
+            "-p",
+            f"rrd:={live_rrd}",
+            "-p",
+            f"stats_file:={stats}",
+            "-p",
+            "flush_period_s:=0.05",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=os.environ.copy(),
+    )
     try:
         from mcap.reader import make_reader
 
@@ -92,8 +109,19 @@ def test_bridge_logs_what_it_receives(tmp_path, ros_domain):
 
 
 def test_bridge_rejects_a_bad_viewer_address(ros_domain):
-    done = subprocess.run([sys.executable, "-m", "siad_sim_nodes.nodes.rerun_bridge", "--ros-args",
-                           "-p", "viewer:=not a/viewer"], capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "siad_sim_nodes.nodes.rerun_bridge",
+            "--ros-args",
+            "-p",
+            "viewer:=not a/viewer",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 2
     assert "parameter viewer='not a/viewer'" in done.stderr and "Traceback" not in done.stderr
 
@@ -101,9 +129,22 @@ def test_bridge_rejects_a_bad_viewer_address(ros_domain):
 def test_bridge_without_a_display_runs_on_without_a_viewer(ros_domain, tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     stats = tmp_path / "bridge.json"
-    bridge = subprocess.Popen([sys.executable, "-m", "siad_sim_nodes.nodes.rerun_bridge", "--ros-args",
-                               "-p", "viewer:=spawn", "-p", f"stats_file:={stats}"],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    bridge = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "siad_sim_nodes.nodes.rerun_bridge",
+            "--ros-args",
+            "-p",
+            "viewer:=spawn",
+            "-p",
+            f"stats_file:={stats}",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     try:
         deadline = time.monotonic() + 60
         line = ""
@@ -114,7 +155,11 @@ def test_bridge_without_a_display_runs_on_without_a_viewer(ros_domain, tmp_path)
         assert stats.exists() and json.loads(stats.read_text())["closed"] is False
         bridge.send_signal(signal.SIGINT)
         assert bridge.wait(60) == 0
-        assert json.loads(stats.read_text())["closed"] is True, (stats.read_text(), bridge.stderr.read(), bridge.stdout.read())
+        assert json.loads(stats.read_text())["closed"] is True, (
+            stats.read_text(),
+            bridge.stderr.read(),
+            bridge.stdout.read(),
+        )
     finally:
         if bridge.poll() is None:
             bridge.kill()

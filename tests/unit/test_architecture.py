@@ -25,19 +25,34 @@ PACKAGE = Path(siad_sim_nodes.__file__).parent
 
 
 def test_the_core_modules_are_all_listed():
-    expected = {"aerodynamics", "atmosphere", "damping", "metrics", "pitch", "planet",
-                "rk45", "sensors", "simulation", "stepper", "tables", "trajectory", "validation",
-                "vehicle"}
+    expected = {
+        "aerodynamics",
+        "atmosphere",
+        "damping",
+        "metrics",
+        "pitch",
+        "planet",
+        "rk45",
+        "sensors",
+        "simulation",
+        "stepper",
+        "tables",
+        "trajectory",
+        "validation",
+        "vehicle",
+    }
     assert expected <= {m.rsplit(".", 1)[1] for m in MODULES}
 
 
 def test_core_imports_no_ros_rerun_mcap_or_matplotlib():
     """A fresh interpreter (nothing imported by pytest or conftest) imports every core module
     and reports which top-level packages ended up in sys.modules."""
-    code = ("import importlib, json, sys\n"
-            f"for name in {MODULES!r}:\n"
-            "    importlib.import_module(name)\n"
-            "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules})))\n")
+    code = (
+        "import importlib, json, sys\n"
+        f"for name in {MODULES!r}:\n"
+        "    importlib.import_module(name)\n"
+        "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules})))\n"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     loaded = set(json.loads(done.stdout))
@@ -55,7 +70,7 @@ def imported_modules(path: Path) -> set[str]:
             names.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
             if node.level:
-                base = package[:len(package) - node.level + 1]
+                base = package[: len(package) - node.level + 1]
                 module = ".".join(base + ([node.module] if node.module else []))
             else:
                 module = node.module or ""
@@ -67,8 +82,11 @@ def imported_modules(path: Path) -> set[str]:
 def library_files(exclude: str) -> list[Path]:
     """Every module but those of the sub-package EXCLUDE and the package's __main__ (the
     `python -m siad_sim_nodes` entry point, which is the command line)."""
-    return [p for p in PACKAGE.rglob("*.py") if exclude not in p.relative_to(PACKAGE).parts
-            and p != PACKAGE / "__main__.py"]
+    return [
+        p
+        for p in PACKAGE.rglob("*.py")
+        if exclude not in p.relative_to(PACKAGE).parts and p != PACKAGE / "__main__.py"
+    ]
 
 
 def test_core_depends_on_nothing_of_the_package_but_errors():
@@ -84,8 +102,11 @@ def test_core_depends_on_nothing_of_the_package_but_errors():
 def test_no_library_module_imports_the_command_line():
     offending = {}
     for path in library_files("cli"):
-        bad = {m for m in imported_modules(path)
-               if m == "siad_sim_nodes.cli" or m.startswith("siad_sim_nodes.cli.")}
+        bad = {
+            m
+            for m in imported_modules(path)
+            if m == "siad_sim_nodes.cli" or m.startswith("siad_sim_nodes.cli.")
+        }
         if bad:
             offending[str(path.relative_to(PACKAGE))] = sorted(bad)
     assert library_files("cli")  # the walk found the package
@@ -93,9 +114,21 @@ def test_no_library_module_imports_the_command_line():
 
 
 def test_the_package_help_lists_every_command():
-    done = subprocess.run([sys.executable, "-m", "siad_sim_nodes", "--help"], capture_output=True,
-                          text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "siad_sim_nodes", "--help"], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
-    for command in ("case", "validate", "paper", "run", "sweep", "bench", "bag", "play",
-                    "compare", "replay", "campaign"):
+    for command in (
+        "case",
+        "validate",
+        "paper",
+        "run",
+        "sweep",
+        "bench",
+        "bag",
+        "play",
+        "compare",
+        "replay",
+        "campaign",
+    ):
         assert f"    {command} " in done.stdout, command

@@ -28,12 +28,12 @@ from siad_sim_nodes.batch.cases import random_cases
 from siad_sim_nodes.batch.engine import _hermite_first_reach, run_batch
 from siad_sim_nodes.batch.trajectory import integrate_flight
 from siad_sim_nodes.core import CaseConfig, DampingParameterization, InitialState, run_case
-from siad_sim_nodes.errors import ConfigurationError
+from siad_sim_nodes.core.atmosphere import make_atmosphere
 from siad_sim_nodes.core.metrics import first_crossing_time
 from siad_sim_nodes.core.pitch import pitch_terms
 from siad_sim_nodes.core.simulation import build_vehicle, initial_trajectory_state
-from siad_sim_nodes.core.atmosphere import make_atmosphere
 from siad_sim_nodes.core.trajectory import MachTrigger, integrate_trajectory
+from siad_sim_nodes.errors import ConfigurationError
 
 MACH_TOLERANCE = 0.005  # the issue's; measured 5.5e-5
 SEED = 20240611
@@ -58,30 +58,47 @@ def reference_summary(config):
 def reference_trajectory(config):
     atmosphere = make_atmosphere(config.atmosphere, config.density_scale, config.atmosphere_table)
     vehicle = build_vehicle(config)
-    return integrate_trajectory(vehicle, atmosphere, initial_trajectory_state(config, atmosphere),
-                                config.dt, config.end,
-                                MachTrigger(config.deploy_mach, config.deploy_check_every))
+    return integrate_trajectory(
+        vehicle,
+        atmosphere,
+        initial_trajectory_state(config, atmosphere),
+        config.dt,
+        config.end,
+        MachTrigger(config.deploy_mach, config.deploy_check_every),
+    )
 
 
 # --- trajectory groups: bitwise the reference ----------------------------------------------
 
-@pytest.mark.parametrize("config", [
-    CaseConfig(siad="isotensoid"),
-    CaseConfig(siad="tension_cone"),
-    CaseConfig(siad=None),
-    CaseConfig(siad="isotensoid", density_scale=1.07, deploy_check_every=5, inflation_duration=0.5),
-    CaseConfig(siad="tension_cone", inflation_duration=0.0,
-               initial=InitialState(mach=5.5, altitude=9000.0, flight_path_angle_deg=-5.0)),
-], ids=["iso", "tc", "none", "iso-dispersed", "tc-instant-inflation"])
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        CaseConfig(siad="isotensoid"),
+        CaseConfig(siad="tension_cone"),
+        CaseConfig(siad=None),
+        CaseConfig(siad="isotensoid", density_scale=1.07, deploy_check_every=5, inflation_duration=0.5),
+        CaseConfig(
+            siad="tension_cone",
+            inflation_duration=0.0,
+            initial=InitialState(mach=5.5, altitude=9000.0, flight_path_angle_deg=-5.0),
+        ),
+    ],
+    ids=["iso", "tc", "none", "iso-dispersed", "tc-instant-inflation"],
+)
 def test_trajectory_group_is_bitwise_the_reference(config):
     group = integrate_flight(config)
     ref = reference_trajectory(config)
     terms = pitch_terms(ref.density, ref.velocity, ref.aero)
     assert group.end_reason == ref.end_reason and group.deploy_time == ref.deploy_time
-    for mine, theirs in ((group.time, ref.time), (group.mach, ref.mach),
-                         (group.fraction, ref.aero.inflation_fraction),
-                         (group.heave, terms.heave), (group.damping, terms.damping),
-                         (group.stiffness, terms.stiffness)):
+    for mine, theirs in (
+        (group.time, ref.time),
+        (group.mach, ref.mach),
+        (group.fraction, ref.aero.inflation_fraction),
+        (group.heave, terms.heave),
+        (group.damping, terms.damping),
+        (group.stiffness, terms.stiffness),
+    ):
         assert np.array_equal(mine, theirs)
 
 
@@ -103,6 +120,7 @@ def test_tabulated_atmosphere_trajectory_is_bitwise_the_reference(tmp_path):
 
 # --- agreement with the reference -------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def agreement():
     cases = random_cases(CASES, SEED)
@@ -115,11 +133,22 @@ def agreement():
 @pytest.mark.slow
 def test_random_cases_span_every_parameterization_and_both_siads(agreement):
     cases, _, _ = agreement
-    used = {(c.siad, name) for c in cases for name, default in
-            (("cmq_max", None), ("scale", 1.0), ("delta_mach", 0.0), ("delta_alpha_deg", 0.0))
-            if getattr(c.damping, name) != default}
-    assert used == {(s, p) for s in ("isotensoid", "tension_cone")
-                    for p in ("cmq_max", "scale", "delta_mach", "delta_alpha_deg")}
+    used = {
+        (c.siad, name)
+        for c in cases
+        for name, default in (
+            ("cmq_max", None),
+            ("scale", 1.0),
+            ("delta_mach", 0.0),
+            ("delta_alpha_deg", 0.0),
+        )
+        if getattr(c.damping, name) != default
+    }
+    assert used == {
+        (s, p)
+        for s in ("isotensoid", "tension_cone")
+        for p in ("cmq_max", "scale", "delta_mach", "delta_alpha_deg")
+    }
 
 
 @pytest.mark.slow
@@ -160,11 +189,12 @@ def test_histories_follow_the_reference(agreement):
         if ref["time_alpha_10_s"] is not None:
             stop = int(ref["time_alpha_10_s"] / cases[i].dt)
         error = res.alpha_deg[:stop] - ref["alpha_deg"][:stop]
-        assert math.sqrt(np.mean(error ** 2)) < 2e-3, i  # deg; measured < 5e-4
+        assert math.sqrt(np.mean(error**2)) < 2e-3, i  # deg; measured < 5e-4
         assert res.max_abs_alpha_deg == pytest.approx(ref["max_abs_alpha_deg"], rel=0.05)
 
 
 # --- properties of the engine --------------------------------------------------------------------
+
 
 def test_a_case_gives_bitwise_the_same_result_alone_or_in_any_batch(monkeypatch):
     cases = random_cases(12, 7)
@@ -184,13 +214,21 @@ def test_campaign_style_cases_agree_with_the_reference():
     """Dispersed density, initial attitude and rates, a slow deploy check and a long inflation:
     each case its own trajectory group."""
     cases = [
-        CaseConfig(siad="isotensoid", density_scale=1.08,
-                   initial=InitialState(alpha_deg=3.1, alpha_dot_deg=-2.5)),
-        CaseConfig(siad="tension_cone", density_scale=0.93,
-                   damping=DampingParameterization(scale=0.9, delta_mach=0.1),
-                   initial=InitialState(alpha_deg=-1.2, alpha_dot_deg=1.0)),
-        CaseConfig(siad="isotensoid", inflation_duration=3.0, deploy_check_every=7,
-                   damping=DampingParameterization(cmq_max=0.8, delta_alpha_deg=1.5)),
+        CaseConfig(
+            siad="isotensoid", density_scale=1.08, initial=InitialState(alpha_deg=3.1, alpha_dot_deg=-2.5)
+        ),
+        CaseConfig(
+            siad="tension_cone",
+            density_scale=0.93,
+            damping=DampingParameterization(scale=0.9, delta_mach=0.1),
+            initial=InitialState(alpha_deg=-1.2, alpha_dot_deg=1.0),
+        ),
+        CaseConfig(
+            siad="isotensoid",
+            inflation_duration=3.0,
+            deploy_check_every=7,
+            damping=DampingParameterization(cmq_max=0.8, delta_alpha_deg=1.5),
+        ),
         CaseConfig(siad=None, initial=InitialState(alpha_deg=0.5)),
     ]
     for res, config in zip(run_batch(cases), cases):
@@ -227,8 +265,7 @@ def test_bad_input_is_rejected():
 
 
 def test_without_histories_a_crossed_case_reports_no_peak():
-    never, crossed = run_batch([CaseConfig(damping=DampingParameterization(scale=0.0)),
-                                CaseConfig()])
+    never, crossed = run_batch([CaseConfig(damping=DampingParameterization(scale=0.0)), CaseConfig()])
     assert never.mach_alpha_limit is None and 0.0 < never.max_abs_alpha_deg < 10.0
     assert crossed.mach_alpha_limit is not None and crossed.max_abs_alpha_deg is None
     assert crossed.summary()["siad"] == "isotensoid" and crossed.time is None

@@ -11,13 +11,20 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from helpers import ROOT, SIAD_SIM, run_cli
+
 from siad_sim_nodes import cli
-from siad_sim_nodes.graph import runner as graph_runner
-from siad_sim_nodes.campaign import (load_scenario, observation_from_records, read_csv, run_campaign,
-                                     scenario_from_dict, simulate, write_report)
+from siad_sim_nodes.campaign import (
+    load_scenario,
+    observation_from_records,
+    read_csv,
+    run_campaign,
+    scenario_from_dict,
+    simulate,
+    write_report,
+)
 from siad_sim_nodes.campaign.engine import evaluate
+from siad_sim_nodes.graph import runner as graph_runner
 from siad_sim_nodes.progress import ProgressBar
 
 SCENARIOS = ROOT / "scenarios"
@@ -40,11 +47,11 @@ def one_run(data, index=None):
     return spec, evaluate(spec, simulate(spec), sc.requirements)
 
 
-MINIMAL = {"seed": 1, "deploy_logic": {"policy": "combined"},
-           "requirements": {"chute_alpha_max_deg": 10.0}}
+MINIMAL = {"seed": 1, "deploy_logic": {"policy": "combined"}, "requirements": {"chute_alpha_max_deg": 10.0}}
 
 
 # --- schema -------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("path", sorted(SCENARIOS.glob("*.yaml")), ids=lambda p: p.name)
 def test_every_scenario_file_loads_and_starts_with_a_comment_header(path):
@@ -57,8 +64,12 @@ def test_a_run_spec_round_trips_through_a_resolved_scenario():
     sc = load_scenario(SCENARIOS / "nominal_iso_noise.yaml")
     spec = sc.run(7)
     again = scenario_from_dict(spec.to_scenario(), base_dir=SCENARIOS).nominal()
-    assert (again.case, again.sensors, again.deploy, again.chute_margin_s) == \
-        (spec.case, spec.sensors, spec.deploy, spec.chute_margin_s)
+    assert (again.case, again.sensors, again.deploy, again.chute_margin_s) == (
+        spec.case,
+        spec.sensors,
+        spec.deploy,
+        spec.chute_margin_s,
+    )
 
 
 def test_dispersion_draws_are_per_parameter_and_per_run():
@@ -75,9 +86,14 @@ def test_dispersion_draws_are_per_parameter_and_per_run():
 
 
 def test_normal_dispersion_defaults_to_the_nominal_mean_and_clips_to_the_domain():
-    data = dict(MINIMAL, initial={"alpha_deg": 4.0},
-                dispersions={"initial": {"alpha_deg": {"dist": "normal", "sigma": 0.0}},
-                             "damping": {"scale": {"dist": "normal", "mean": 0.0, "sigma": 5.0}}})
+    data = dict(
+        MINIMAL,
+        initial={"alpha_deg": 4.0},
+        dispersions={
+            "initial": {"alpha_deg": {"dist": "normal", "sigma": 0.0}},
+            "damping": {"scale": {"dist": "normal", "mean": 0.0, "sigma": 5.0}},
+        },
+    )
     sc = scenario(data)
     draws = [sc.run(i).dispersed for i in range(30)]
     assert all(d["initial.alpha_deg"] == 4.0 for d in draws)
@@ -90,21 +106,37 @@ def test_normal_dispersion_defaults_to_the_nominal_mean_and_clips_to_the_domain(
 BAD_INPUTS = {
     "unknown top-level key": ({"sensorz": {}}, "sensorz"),
     "unknown sensor key": ({"sensors": {"mach": {"noise": 0.1}}}, "sensors.mach.noise"),
-    "unknown dispersion key": ({"dispersions": {"initial": {"alpah_deg": {"dist": "normal", "sigma": 1}}}},
-                               "dispersions.initial.alpah_deg"),
-    "unknown distribution key": ({"dispersions": {"atmosphere": {"density_scale": {
-        "dist": "normal", "sigma": 0.1, "spread": 1}}}}, "dispersions.atmosphere.density_scale.spread"),
-    "negative sigma": ({"dispersions": {"sensors": {"mach": {"bias": {"dist": "normal", "sigma": -0.01}}}}},
-                       "dispersions.sensors.mach.bias.sigma"),
+    "unknown dispersion key": (
+        {"dispersions": {"initial": {"alpah_deg": {"dist": "normal", "sigma": 1}}}},
+        "dispersions.initial.alpah_deg",
+    ),
+    "unknown distribution key": (
+        {"dispersions": {"atmosphere": {"density_scale": {"dist": "normal", "sigma": 0.1, "spread": 1}}}},
+        "dispersions.atmosphere.density_scale.spread",
+    ),
+    "negative sigma": (
+        {"dispersions": {"sensors": {"mach": {"bias": {"dist": "normal", "sigma": -0.01}}}}},
+        "dispersions.sensors.mach.bias.sigma",
+    ),
     "negative sensor sigma": ({"sensors": {"alpha": {"white_sigma": -0.2}}}, "sensors.alpha.white_sigma"),
-    "dispersion min > max": ({"dispersions": {"damping": {"delta_mach": {"dist": "uniform", "min": 0.3,
-                                                                         "max": -0.3}}}},
-                             "dispersions.damping.delta_mach"),
-    "window min > max": ({"requirements": {"chute_mach_window": {"min": 2.6, "max": 1.1}}},
-                         "requirements.chute_mach_window"),
-    "logic window min > max": ({"deploy_logic": {"policy": "alpha_guard", "chute_window_min_mach": 2.6,
-                                                 "chute_window_max_mach": 2.0}},
-                               "deploy_logic.chute_window_min_mach"),
+    "dispersion min > max": (
+        {"dispersions": {"damping": {"delta_mach": {"dist": "uniform", "min": 0.3, "max": -0.3}}}},
+        "dispersions.damping.delta_mach",
+    ),
+    "window min > max": (
+        {"requirements": {"chute_mach_window": {"min": 2.6, "max": 1.1}}},
+        "requirements.chute_mach_window",
+    ),
+    "logic window min > max": (
+        {
+            "deploy_logic": {
+                "policy": "alpha_guard",
+                "chute_window_min_mach": 2.6,
+                "chute_window_max_mach": 2.0,
+            }
+        },
+        "deploy_logic.chute_window_min_mach",
+    ),
     "unknown requirement": ({"requirements": {"chute_alpha_max": 10}}, "requirements.chute_alpha_max"),
     "missing policy": ({"deploy_logic": {"mach_target": 2.0}}, "deploy_logic.policy"),
     "unknown policy": ({"deploy_logic": {"policy": "yolo"}}, "deploy_logic.policy"),
@@ -131,26 +163,42 @@ def write_scenario(tmp_path, changes, name="bad.yaml"):
 def test_bad_input_exits_2_naming_the_key(case, tmp_path, capsys):
     changes, key = BAD_INPUTS[case]
     path = write_scenario(tmp_path, changes)
-    code = cli.main(["campaign", str(path), "--runs", "1", "--out", str(tmp_path / "out"),
-                              "--no-progress"])
+    code = cli.main(["campaign", str(path), "--runs", "1", "--out", str(tmp_path / "out"), "--no-progress"])
     err = capsys.readouterr().err
     assert code == 2
     assert key in err and err.count("\n") == 1 and "Traceback" not in err
 
 
-@pytest.mark.parametrize("section, text, message", [
-    ("requirements", "requirements:\n  chute_alpha_max_deg: 10\n  siad_mach_tol: 0.05\n",
-     "requirements.siad_mach_tol: unknown key"),
-    ("dispersions", "damping:\n  scale: {dist: normal, sigma: 0.1}\n  scael: {dist: normal, sigma: 1}\n",
-     "dispersions.damping.scael: unknown key"),
-    ("dispersions", "atmosphere:\n  density_scale: {dist: uniform, min: 1.2, max: 0.8}\n",
-     "dispersions.atmosphere.density_scale: min=1.2 > max=0.8"),
-])
+@pytest.mark.parametrize(
+    "section, text, message",
+    [
+        (
+            "requirements",
+            "requirements:\n  chute_alpha_max_deg: 10\n  siad_mach_tol: 0.05\n",
+            "requirements.siad_mach_tol: unknown key",
+        ),
+        (
+            "dispersions",
+            "damping:\n  scale: {dist: normal, sigma: 0.1}\n  scael: {dist: normal, sigma: 1}\n",
+            "dispersions.damping.scael: unknown key",
+        ),
+        (
+            "dispersions",
+            "atmosphere:\n  density_scale: {dist: uniform, min: 1.2, max: 0.8}\n",
+            "dispersions.atmosphere.density_scale: min=1.2 > max=0.8",
+        ),
+    ],
+)
 def test_a_bad_requirements_or_dispersion_file_exits_2_naming_the_key(tmp_path, section, text, message):
     (tmp_path / f"{section}.yaml").write_text(text)
     path = write_scenario(tmp_path, {section: f"{section}.yaml"})
-    result = subprocess.run(CAMPAIGN + [str(path), "--runs", "1", "--out", str(tmp_path / "o")],
-                            capture_output=True, text=True, cwd=ROOT, timeout=300)
+    result = subprocess.run(
+        CAMPAIGN + [str(path), "--runs", "1", "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+    )
     assert result.returncode == 2
     assert message in result.stderr and "Traceback" not in result.stderr
 
@@ -162,8 +210,7 @@ def test_siad_sim_has_the_campaign_command():
 
 # --- the in-process engine on the nominal isotensoid -------------------------------------------------
 
-IDEAL = {"seed": 5, "siad": "isotensoid",
-         "requirements": "requirements/parachute_phoenix.yaml"}
+IDEAL = {"seed": 5, "siad": "isotensoid", "requirements": "requirements/parachute_phoenix.yaml"}
 
 
 @pytest.mark.integration
@@ -190,6 +237,7 @@ def test_alpha_guard_opens_at_or_below_10_deg_with_the_window_top_at_2_5_or_abov
 
 
 # --- fault-injection scenarios -----------------------------------------------------------------------
+
 
 @pytest.mark.integration
 def test_fault_dropout_scenario_falls_back_to_the_backup_timer():
@@ -238,6 +286,7 @@ def test_fault_bias_step_scenario_is_detected_and_a_small_step_shifts_the_deploy
 
 
 # --- campaigns and reports ---------------------------------------------------------------------------
+
 
 def check_report_against_csv(out: Path, runs: int):
     rows = read_csv(out / "runs.csv")
@@ -288,11 +337,30 @@ def test_a_registered_graph_runner_gets_run_specs_and_is_judged_identically(tmp_
         return observation
 
     monkeypatch.setattr(graph_runner, "run_campaign_case", fake_graph)
-    code = cli.main(["campaign", str(SCENARIOS / "nominal_iso_noise.yaml"), "--runs", "2",
-                              "--graph", "--out", str(tmp_path / "g"), "--no-progress"])
+    code = cli.main(
+        [
+            "campaign",
+            str(SCENARIOS / "nominal_iso_noise.yaml"),
+            "--runs",
+            "2",
+            "--graph",
+            "--out",
+            str(tmp_path / "g"),
+            "--no-progress",
+        ]
+    )
     assert code == 0 and seen == [0, 1]
-    code = cli.main(["campaign", str(SCENARIOS / "nominal_iso_noise.yaml"), "--runs", "2",
-                              "--out", str(tmp_path / "d"), "--no-progress"])
+    code = cli.main(
+        [
+            "campaign",
+            str(SCENARIOS / "nominal_iso_noise.yaml"),
+            "--runs",
+            "2",
+            "--out",
+            str(tmp_path / "d"),
+            "--no-progress",
+        ]
+    )
     assert code == 0
     assert (tmp_path / "g" / "runs.csv").read_text() == (tmp_path / "d" / "runs.csv").read_text()
     assert json.loads((tmp_path / "g" / "summary.json").read_text())["engine"] == "ros-graph"
@@ -307,23 +375,35 @@ def test_an_observation_rebuilt_from_recorded_records_equals_the_engines():
     from siad_sim_nodes.flight_software import CommandType, DeployStateMachine
 
     spec = load_scenario(SCENARIOS / "fault_dropout.yaml").nominal()
-    sim, sensor, logic = StepSimulation(spec.case), AirDataSensor(spec.sensors), DeployStateMachine(spec.deploy)
+    sim, sensor, logic = (
+        StepSimulation(spec.case),
+        AirDataSensor(spec.sensors),
+        DeployStateMachine(spec.deploy),
+    )
     truths, end = {}, None
     truth = sim.truth
     while end is None:
         truths[truth.step] = (truth.mach, truth.alpha, truth.alpha_envelope)
-        for command in logic.step(truth.step, truth.time, sensor.sample(truth.step, truth.time,
-                                                                         truth.mach, truth.alpha)):
+        for command in logic.step(
+            truth.step, truth.time, sensor.sample(truth.step, truth.time, truth.mach, truth.alpha)
+        ):
             if command.command == CommandType.SIAD_DEPLOY:
                 sim.command_siad()
             else:
                 end = "parachute"
         if end is None:
             truth = sim.advance()
-    rebuilt = observation_from_records([c.as_dict() for c in logic.commands],
-                                       [t.__dict__ for t in logic.history], logic.faults,
-                                       truths.__getitem__, end, truth.step, truth.time,
-                                       sim.crossing_mach, engine="in-process")
+    rebuilt = observation_from_records(
+        [c.as_dict() for c in logic.commands],
+        [t.__dict__ for t in logic.history],
+        logic.faults,
+        truths.__getitem__,
+        end,
+        truth.step,
+        truth.time,
+        sim.crossing_mach,
+        engine="in-process",
+    )
     assert rebuilt == simulate(spec)
 
 
@@ -350,15 +430,21 @@ def test_progress_bar_writes_lines_when_not_a_terminal():
 @pytest.mark.integration
 def test_200_run_nominal_isotensoid_campaign_writes_a_report_that_matches_its_csv(tmp_path):
     out = tmp_path / "nominal"
-    result = subprocess.run(CAMPAIGN + [str(SCENARIOS / "nominal_iso_noise.yaml"), "--runs", "200",
-                                        "--jobs", "2", "--out", str(out)],
-                            capture_output=True, text=True, cwd=ROOT, timeout=900)
+    result = subprocess.run(
+        CAMPAIGN
+        + [str(SCENARIOS / "nominal_iso_noise.yaml"), "--runs", "200", "--jobs", "2", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=900,
+    )
     assert result.returncode == 0, result.stderr
     rows, summary = check_report_against_csv(out, 200)
     line = result.stdout.strip().splitlines()[-1]
     passed = sum(r["passed"] for r in rows)
-    assert line.startswith(f"campaign nominal_iso_noise: {passed}/200 runs passed "
-                           f"({100.0 * passed / 200:.1f} %)")
+    assert line.startswith(
+        f"campaign nominal_iso_noise: {passed}/200 runs passed ({100.0 * passed / 200:.1f} %)"
+    )
     assert "200/200" in result.stderr  # the progress bar reached the end
     # the alpha guard keeps the limit and the window on every run of this campaign
     assert summary["failures_by_requirement"].get("chute_alpha_max_deg", 0) == 0

@@ -15,6 +15,13 @@ def test_default_config_matches_the_default_run():
 
 def test_default_config_is_a_ros_parameters_file():
     config = yaml.safe_load(CONFIG.read_text())
-    assert set(config) >= {"siad_clock", "siad_trajectory", "siad_aero", "siad_attitude",
-                           "siad_sensors", "siad_deploy_logic", "siad_recorder"}
+    assert set(config) >= {
+        "siad_clock",
+        "siad_trajectory",
+        "siad_aero",
+        "siad_attitude",
+        "siad_sensors",
+        "siad_deploy_logic",
+        "siad_recorder",
+    }
     assert all(set(v) == {"ros__parameters"} for v in config.values())

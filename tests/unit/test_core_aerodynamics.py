@@ -14,16 +14,22 @@ import math
 import numpy as np
 import pytest
 
-from siad_sim_nodes.core.aerodynamics import (StaticAeroTable, cp_max, newtonian_lift_drag_slopes,
-                                              newtonian_sphere_cone)
+from siad_sim_nodes.core.aerodynamics import (
+    StaticAeroTable,
+    cp_max,
+    newtonian_lift_drag_slopes,
+    newtonian_sphere_cone,
+)
 from siad_sim_nodes.core.vehicle import ISOTENSOID, TENSION_CONE, Aeroshell
 
 
 def lift_slope_fd(cp, delta=70.0, eps=0.5, h=1e-6):
     """dC_L/dalpha at 0 by central differences of C_L = C_N cos a - C_A sin a."""
+
     def cl(a):
         ca, cn = newtonian_sphere_cone(cp, delta, eps, a)
         return cn * math.cos(a) - ca * math.sin(a)
+
     return (cl(h) - cl(-h)) / (2 * h)
 
 
@@ -39,8 +45,14 @@ def test_closed_form_written_out_by_hand():
     """The notes' formula evaluated independently (delta = 70 deg, eps = 0.5, alpha = 3 deg)."""
     d, e2, a, cp = math.radians(70.0), 0.25, math.radians(3.0), 1.84
     s, c = math.sin(d), math.cos(d)
-    ca = cp / 2 * (e2 * ((1 - s**4) * math.cos(a)**2 + 0.5 * c**4 * math.sin(a)**2)
-                   + (1 - e2 * c**2) * (2 * s**2 * math.cos(a)**2 + c**2 * math.sin(a)**2))
+    ca = (
+        cp
+        / 2
+        * (
+            e2 * ((1 - s**4) * math.cos(a) ** 2 + 0.5 * c**4 * math.sin(a) ** 2)
+            + (1 - e2 * c**2) * (2 * s**2 * math.cos(a) ** 2 + c**2 * math.sin(a) ** 2)
+        )
+    )
     cn = cp / 2 * (0.5 * e2 * c**4 + (1 - e2 * c**2) * c**2) * math.sin(2 * a)
     got = newtonian_sphere_cone(cp, 70.0, 0.5, a)
     assert got == (pytest.approx(ca, rel=1e-14), pytest.approx(cn, rel=1e-14))
@@ -112,6 +124,7 @@ def test_cp_max_low_mach_and_monotone():
 
 # --- packaged static tables ---------------------------------------------------------------------
 
+
 def test_aeroshell_table_columns_are_the_newtonian_formulas():
     """cd and cl_alpha are formulas (table header); rounding to 6 decimals allows 1e-6."""
     aero = StaticAeroTable.from_file(Aeroshell().table_file)
@@ -128,15 +141,16 @@ def test_aeroshell_table_columns_are_the_newtonian_formulas():
 def test_siad_drag_area_is_105_m2_at_mach_5(siad):
     """Paper Sec. II.C: target supersonic C_D A = 105 m^2, about 4x the aeroshell's."""
     aero = StaticAeroTable.from_file(siad.table_file)
-    area = math.pi * siad.diameter ** 2 / 4.0
+    area = math.pi * siad.diameter**2 / 4.0
     assert aero(5.0).cd * area == pytest.approx(105.0, rel=1e-5)  # 6-decimal rounding of cd
     shell = StaticAeroTable.from_file(Aeroshell().table_file)
     shell_cda = shell(5.0).cd * math.pi * Aeroshell().diameter ** 2 / 4.0
     assert 3.5 < 105.0 / shell_cda < 4.5
 
 
-@pytest.mark.parametrize("file_name", ["aeroshell_static.csv", "isotensoid_static.csv",
-                                       "tension_cone_static.csv"])
+@pytest.mark.parametrize(
+    "file_name", ["aeroshell_static.csv", "isotensoid_static.csv", "tension_cone_static.csv"]
+)
 def test_static_signs(file_name):
     """All three configurations are statically stable with negative lift slope (paper Sec. III.B)."""
     aero = StaticAeroTable.from_file(file_name)
@@ -152,8 +166,8 @@ def test_isotensoid_restoring_moment_is_stronger():
     mach = np.linspace(0.5, 5.0, 46)
     _, _, cm_iso = iso.arrays(mach)
     _, _, cm_tc = tc.arrays(mach)
-    sd_iso = math.pi * ISOTENSOID.diameter ** 3 / 4.0
-    sd_tc = math.pi * TENSION_CONE.diameter ** 3 / 4.0
+    sd_iso = math.pi * ISOTENSOID.diameter**3 / 4.0
+    sd_tc = math.pi * TENSION_CONE.diameter**3 / 4.0
     assert np.all(cm_iso * sd_iso < cm_tc * sd_tc)
 
 

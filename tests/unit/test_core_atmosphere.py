@@ -12,9 +12,15 @@ import math
 import numpy as np
 import pytest
 
-from siad_sim_nodes.core.atmosphere import (GAMMA, GAS_CONSTANT, ConstantAtmosphere,
-                                            GlennMarsAtmosphere, TabulatedAtmosphere,
-                                            make_atmosphere, speed_of_sound)
+from siad_sim_nodes.core.atmosphere import (
+    GAMMA,
+    GAS_CONSTANT,
+    ConstantAtmosphere,
+    GlennMarsAtmosphere,
+    TabulatedAtmosphere,
+    make_atmosphere,
+    speed_of_sound,
+)
 from siad_sim_nodes.errors import ConfigurationError
 
 
@@ -34,8 +40,7 @@ def test_glenn_matches_the_formula(h):
     assert air.pressure == pytest.approx(1000.0 * p_kpa, rel=1e-12)
     # The module converts deg C to K with 273.15 (the density formula keeps Glenn's 273.1).
     assert air.temperature == pytest.approx(t_c + 273.15, abs=1e-9)
-    assert air.speed_of_sound == pytest.approx(math.sqrt(GAMMA * GAS_CONSTANT * air.temperature),
-                                               rel=1e-12)
+    assert air.speed_of_sound == pytest.approx(math.sqrt(GAMMA * GAS_CONSTANT * air.temperature), rel=1e-12)
 
 
 def test_initial_altitude_values_of_the_physics_notes():
@@ -90,8 +95,7 @@ def test_speed_of_sound_formula():
 def _glenn_profile(heights):
     model = GlennMarsAtmosphere()
     samples = [model(h) for h in heights]
-    return ([s.temperature for s in samples], [s.pressure for s in samples],
-            [s.density for s in samples])
+    return ([s.temperature for s in samples], [s.pressure for s in samples], [s.density for s in samples])
 
 
 def test_tabulated_reproduces_its_nodes_and_interpolates_in_log_space():
@@ -116,28 +120,33 @@ def test_tabulated_from_csv_and_density_scale(tmp_path):
     t, p, rho = _glenn_profile(heights)
     path = tmp_path / "profile.csv"
     rows = "\n".join(f"{h},{a},{b},{c}" for h, a, b, c in zip(heights, t, p, rho))
-    path.write_text("# title: test profile\naltitude_m,temperature_K,pressure_Pa,density_kg_m3\n"
-                    + rows + "\n")
+    path.write_text(
+        "# title: test profile\naltitude_m,temperature_K,pressure_Pa,density_kg_m3\n" + rows + "\n"
+    )
     table = make_atmosphere("tabulated", density_scale=1.1, table=str(path))
     assert table(10_000.0).density == pytest.approx(1.1 * rho[1], rel=1e-12)
     assert table(10_000.0).temperature == pytest.approx(t[1], rel=1e-12)
 
 
 def test_tabulated_out_of_range_names_the_table():
-    table = TabulatedAtmosphere([0.0, 1000.0], [210.0, 209.0], [600.0, 550.0], [0.015, 0.014],
-                                source="my-profile.csv")
+    table = TabulatedAtmosphere(
+        [0.0, 1000.0], [210.0, 209.0], [600.0, 550.0], [0.015, 0.014], source="my-profile.csv"
+    )
     with pytest.raises(ConfigurationError, match="my-profile.csv"):
         table(1500.0)
     with pytest.raises(ConfigurationError, match="outside"):
         table(-1.0)
 
 
-@pytest.mark.parametrize("heights,temps,what", [
-    ([0.0, 0.0], [200.0, 200.0], "strictly increasing"),
-    ([1000.0, 0.0], [200.0, 200.0], "strictly increasing"),
-    ([0.0], [200.0], "at least two rows"),
-    ([0.0, 1000.0], [200.0, -1.0], "must be > 0"),
-])
+@pytest.mark.parametrize(
+    "heights,temps,what",
+    [
+        ([0.0, 0.0], [200.0, 200.0], "strictly increasing"),
+        ([1000.0, 0.0], [200.0, 200.0], "strictly increasing"),
+        ([0.0], [200.0], "at least two rows"),
+        ([0.0, 1000.0], [200.0, -1.0], "must be > 0"),
+    ],
+)
 def test_tabulated_rejects_bad_profiles(heights, temps, what):
     n = len(heights)
     with pytest.raises(ConfigurationError, match=what):

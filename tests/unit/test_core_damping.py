@@ -15,11 +15,10 @@ import math
 import numpy as np
 import pytest
 
-from siad_sim_nodes.core.damping import (DampingParameterization, PitchDampingModel,
-                                         interpolate_slice)
-from siad_sim_nodes.errors import ConfigurationError
+from siad_sim_nodes.core.damping import DampingParameterization, PitchDampingModel, interpolate_slice
 from siad_sim_nodes.core.tables import GridTable
 from siad_sim_nodes.core.vehicle import Vehicle
+from siad_sim_nodes.errors import ConfigurationError
 
 PAPER_DIGITS = 0.05
 
@@ -37,6 +36,7 @@ def grid_values(model, mach):
 
 
 # --- the table against the paper's statements ---------------------------------------------
+
 
 def test_stable_at_every_alpha_from_mach_2_8_up(model):
     stable = model.table.values[model.table.mach >= 2.8]
@@ -120,8 +120,9 @@ def test_scale_is_eq_16(model, scale):
     """(C_mq)_SIAD = lambda (C_mq)_MSL; lambda = 1 nominal, lambda = 0 neutral."""
     p = DampingParameterization(scale=scale)
     for mach in MACHS:
-        np.testing.assert_allclose(model.siad_slice(mach, p), scale * model.aeroshell_slice(mach),
-                                   rtol=1e-15, atol=0.0)
+        np.testing.assert_allclose(
+            model.siad_slice(mach, p), scale * model.aeroshell_slice(mach), rtol=1e-15, atol=0.0
+        )
     if scale == 0.0:
         assert not np.any(model.siad_slice(2.5, p))
 
@@ -167,10 +168,10 @@ def test_composition_order_is_mach_alpha_scale_cap(model):
     p = DampingParameterization(cmq_max=0.9, scale=0.5, delta_mach=0.5, delta_alpha_deg=1.0)
     alpha = model.alpha_grid_deg
     for mach in (1.8, 2.2, 2.4):
-        step1 = model.aeroshell_slice(mach + 0.5)                     # 1. Mach shift
-        step2 = np.interp(np.abs(alpha - 1.0), alpha, step1)          # 2. alpha shift
-        step3 = 0.5 * step2                                           # 3. scale
-        step4 = np.minimum(step3, 0.9)                                # 4. cap
+        step1 = model.aeroshell_slice(mach + 0.5)  # 1. Mach shift
+        step2 = np.interp(np.abs(alpha - 1.0), alpha, step1)  # 2. alpha shift
+        step3 = 0.5 * step2  # 3. scale
+        step4 = np.minimum(step3, 0.9)  # 4. cap
         np.testing.assert_allclose(model.siad_slice(mach, p), step4, rtol=0, atol=1e-12)
 
 
@@ -201,28 +202,44 @@ def test_parameterizations_apply_to_the_siad_phase_only():
     nominal_iso, param_iso = Vehicle("iso"), Vehicle("iso", damping=p)
     nominal_none, param_none = Vehicle(None), Vehicle(None, damping=p)
     for mach in (2.0, 2.5, 3.0, 5.5):
-        np.testing.assert_array_equal(param_iso.aero_state(mach, 0.0).cmq_slice,
-                                      nominal_iso.aero_state(mach, 0.0).cmq_slice)
+        np.testing.assert_array_equal(
+            param_iso.aero_state(mach, 0.0).cmq_slice, nominal_iso.aero_state(mach, 0.0).cmq_slice
+        )
         for f in (0.0, 0.5, 1.0):
-            np.testing.assert_array_equal(param_none.aero_state(mach, f).cmq_slice,
-                                          nominal_none.aero_state(mach, f).cmq_slice)
+            np.testing.assert_array_equal(
+                param_none.aero_state(mach, f).cmq_slice, nominal_none.aero_state(mach, f).cmq_slice
+            )
         # fully inflated: the parameterized SIAD slice (to the rounding of the blend
         # cmq + f (s - cmq) at f = 1, a few 1e-17)
-        np.testing.assert_allclose(param_iso.aero_state(mach, 1.0).cmq_slice,
-                                   param_iso.damping.siad_slice(mach, p), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(
+            param_iso.aero_state(mach, 1.0).cmq_slice,
+            param_iso.damping.siad_slice(mach, p),
+            rtol=0,
+            atol=1e-15,
+        )
     mach = np.array([2.0, 2.5, 3.0])
-    np.testing.assert_array_equal(param_none.aero_arrays(mach, np.ones(3)).cmq_slice,
-                                  nominal_none.aero_arrays(mach, np.ones(3)).cmq_slice)
+    np.testing.assert_array_equal(
+        param_none.aero_arrays(mach, np.ones(3)).cmq_slice,
+        nominal_none.aero_arrays(mach, np.ones(3)).cmq_slice,
+    )
 
 
 # --- parameter checking and helpers ----------------------------------------------------------
 
-@pytest.mark.parametrize("kwargs,name", [
-    ({"cmq_max": math.nan}, "cmq_max"), ({"cmq_max": math.inf}, "cmq_max"),
-    ({"scale": -0.1}, "scale"), ({"scale": 10.5}, "scale"),
-    ({"delta_mach": 3.5}, "delta_mach"), ({"delta_mach": math.nan}, "delta_mach"),
-    ({"delta_alpha_deg": -1.0}, "delta_alpha_deg"), ({"delta_alpha_deg": 25.0}, "delta_alpha_deg"),
-])
+
+@pytest.mark.parametrize(
+    "kwargs,name",
+    [
+        ({"cmq_max": math.nan}, "cmq_max"),
+        ({"cmq_max": math.inf}, "cmq_max"),
+        ({"scale": -0.1}, "scale"),
+        ({"scale": 10.5}, "scale"),
+        ({"delta_mach": 3.5}, "delta_mach"),
+        ({"delta_mach": math.nan}, "delta_mach"),
+        ({"delta_alpha_deg": -1.0}, "delta_alpha_deg"),
+        ({"delta_alpha_deg": 25.0}, "delta_alpha_deg"),
+    ],
+)
 def test_out_of_range_parameters_name_the_field(kwargs, name):
     with pytest.raises(ConfigurationError, match=f"damping.{name}=.*accepted is"):
         DampingParameterization(**kwargs)
@@ -235,8 +252,15 @@ def test_is_nominal():
 
 
 def test_curve_interpolates_in_abs_alpha_and_holds_the_end():
-    model = PitchDampingModel(GridTable("t", np.array([0.0, 10.0]), np.array([0.0, 1.0, 2.0]),
-                                        np.array([[1.0, 3.0, 2.0], [1.0, 3.0, 2.0]]), {}))
+    model = PitchDampingModel(
+        GridTable(
+            "t",
+            np.array([0.0, 10.0]),
+            np.array([0.0, 1.0, 2.0]),
+            np.array([[1.0, 3.0, 2.0], [1.0, 3.0, 2.0]]),
+            {},
+        )
+    )
     s = model.aeroshell_slice(5.0)
     assert model.curve(s, math.radians(0.5)) == pytest.approx(2.0, abs=1e-12)
     assert model.curve(s, -math.radians(1.5)) == pytest.approx(2.5, abs=1e-12)
@@ -247,11 +271,11 @@ def test_curve_interpolates_in_abs_alpha_and_holds_the_end():
 
 def test_alpha_grid_must_start_at_zero_and_be_uniform():
     with pytest.raises(ConfigurationError, match="uniformly spaced"):
-        PitchDampingModel(GridTable("t", np.array([0.0, 1.0]), np.array([0.0, 1.0, 3.0]),
-                                    np.zeros((2, 3)), {}))
+        PitchDampingModel(
+            GridTable("t", np.array([0.0, 1.0]), np.array([0.0, 1.0, 3.0]), np.zeros((2, 3)), {})
+        )
     with pytest.raises(ConfigurationError, match="start at 0"):
-        PitchDampingModel(GridTable("t", np.array([0.0, 1.0]), np.array([1.0, 2.0]),
-                                    np.zeros((2, 2)), {}))
+        PitchDampingModel(GridTable("t", np.array([0.0, 1.0]), np.array([1.0, 2.0]), np.zeros((2, 2)), {}))
 
 
 def test_constant_model():

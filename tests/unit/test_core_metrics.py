@@ -34,12 +34,14 @@ def test_first_crossing_time_on_a_sampled_growing_oscillation():
     samples is within one sample interval of the exact first crossing (found on a fine grid)."""
     fine = np.linspace(0.0, 5.0, 500_001)
     coarse = fine[::5000]
-    f = lambda t: 2.0 * np.exp(t / 2.0) * np.sin(2 * math.pi * t)  # noqa: E731
+
+    def f(t):
+        return 2.0 * np.exp(t / 2.0) * np.sin(2 * math.pi * t)
+
     exact = first_crossing_time(fine, f(fine), 10.0)
     found = first_crossing_time(coarse, f(coarse), 10.0)
     assert exact is not None and abs(found - exact) < 0.01
 
 
 def test_running_peak():
-    np.testing.assert_array_equal(running_peak([0.1, -0.3, 0.2, 0.5, -0.1]),
-                                  [0.1, 0.3, 0.3, 0.5, 0.5])
+    np.testing.assert_array_equal(running_peak([0.1, -0.3, 0.2, 0.5, -0.1]), [0.1, 0.3, 0.3, 0.5, 0.5])

@@ -24,11 +24,20 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from siad_sim_nodes.errors import IntegrationError
-from siad_sim_nodes.core.pitch import (ATOL, DEG, RTOL, PitchNodes, PitchSegmentIntegrator,
-                                       PitchTerms, harmonic_envelope, integrate_pitch, pitch_terms)
+from siad_sim_nodes.core.pitch import (
+    ATOL,
+    DEG,
+    RTOL,
+    PitchNodes,
+    PitchSegmentIntegrator,
+    PitchTerms,
+    harmonic_envelope,
+    integrate_pitch,
+    pitch_terms,
+)
 from siad_sim_nodes.core.rk45 import DormandPrince2, StepFailure
 from siad_sim_nodes.core.vehicle import Vehicle
+from siad_sim_nodes.errors import IntegrationError
 
 W0 = 2 * math.pi * 1.5  # rad/s, 1.5 Hz: the nominal SIAD pitch frequency is of this order
 DT = 0.01  # s, node spacing of the simulator
@@ -48,12 +57,13 @@ class Oscillator:
         self.heave, self.damping = -0.3 * b, 2.0
         self.cmq = (-b - self.heave) / self.damping
         n = int(round(span / DT)) + 1
-        self.nodes = PitchNodes(0.0, DT, [self.heave] * n, [self.damping] * n, [w0 ** 2] * n,
-                                np.full((n, 4), self.cmq), 10.0)
-        self.terms = PitchTerms(self.heave, self.damping, w0 ** 2)
+        self.nodes = PitchNodes(
+            0.0, DT, [self.heave] * n, [self.damping] * n, [w0**2] * n, np.full((n, 4), self.cmq), 10.0
+        )
+        self.terms = PitchTerms(self.heave, self.damping, w0**2)
 
     def exact(self, t, a0, r0):
-        s, wd = self.zeta * self.w0, self.w0 * math.sqrt(1 - self.zeta ** 2)
+        s, wd = self.zeta * self.w0, self.w0 * math.sqrt(1 - self.zeta**2)
         t = np.asarray(t, dtype=float)
         e = np.exp(-s * t)
         a = e * (a0 * np.cos(wd * t) + (r0 + s * a0) / wd * np.sin(wd * t))
@@ -73,8 +83,9 @@ def segment_solve(osc, a0, r0, threshold_deg=89.0):
     seg = PitchSegmentIntegrator(10.0, threshold_deg)
     a, r, alphas, rates, crossing = a0, r0, [a0], [r0], None
     for k in range(osc.nodes.count - 1):
-        a, r, c = seg.advance(k * DT, (k + 1) * DT, a, r, osc.terms, osc.nodes.cmq[0],
-                              osc.terms, osc.nodes.cmq[0])
+        a, r, c = seg.advance(
+            k * DT, (k + 1) * DT, a, r, osc.terms, osc.nodes.cmq[0], osc.terms, osc.nodes.cmq[0]
+        )
         alphas.append(a)
         rates.append(r)
         if c is not None and crossing is None:
@@ -112,8 +123,7 @@ def test_lean_dormand_prince_is_scipys_rk45_step_for_step():
     and far above the observed ~1e-14."""
     osc = Oscillator(-0.05, 4.0)
     a0 = 2.0 * DEG
-    ref = solve_ivp(osc.nodes.right_hand_side(), (0.0, 4.0), [a0, 0.0], method="RK45",
-                    rtol=RTOL, atol=ATOL)
+    ref = solve_ivp(osc.nodes.right_hand_side(), (0.0, 4.0), [a0, 0.0], method="RK45", rtol=RTOL, atol=ATOL)
     lean = DormandPrince2(RTOL, ATOL)
     y0, y1, _ = lean.advance(osc.nodes.scalar_right_hand_side(), 0.0, 4.0, a0, 0.0)
     assert lean.evaluations == ref.nfev
@@ -141,11 +151,13 @@ def both_paths(nodes, t, terms, a0):
     seg = PitchSegmentIntegrator(0.1, 89.0)
     a, r, out = a0, 0.0, [a0]
     for k in range(t.size - 1):
-        a, r, _ = seg.advance(t[k], t[k + 1], a, r, terms[k], nodes.cmq[k], terms[k + 1],
-                              nodes.cmq[k + 1])
+        a, r, _ = seg.advance(t[k], t[k + 1], a, r, terms[k], nodes.cmq[k], terms[k + 1], nodes.cmq[k + 1])
         out.append(a)
     amplitude = np.max(np.abs(tight.alpha))
-    scaled = lambda x: float(np.max(np.abs(x - tight.alpha)) / (RTOL * amplitude))  # noqa: E731
+
+    def scaled(x):
+        return float(np.max(np.abs(x - tight.alpha)) / (RTOL * amplitude))
+
     return scaled(ref.alpha), scaled(np.array(out))
 
 
@@ -180,8 +192,7 @@ def exact_first_crossing(osc, a0, threshold):
     i = int(np.argmax(np.abs(a) >= threshold))
     assert i > 0
     sign = math.copysign(1.0, a[i])
-    return brentq(lambda x: sign * osc.exact(x, a0, 0.0)[0] - threshold, t[i - 1], t[i],
-                  xtol=1e-14)
+    return brentq(lambda x: sign * osc.exact(x, a0, 0.0)[0] - threshold, t[i - 1], t[i], xtol=1e-14)
 
 
 @pytest.mark.parametrize("threshold_deg,a0_deg", [(5.0, 2.0), (5.0, -2.0), (10.0, 2.0)])
@@ -228,8 +239,9 @@ def test_right_hand_side_interpolates_in_time_and_alpha_by_hand():
     [0, 2, 4] on node 1. At t = 0.0025 (w = 0.25) and |alpha| = 0.75 deg (u = 0.5):
     C_mq = 0.75 * 2 + 0.25 * 3 = 2.25; heave 0.1 -> 0.5: 0.2; damping 1 -> 3: 1.5;
     stiffness 100 -> 200: 125."""
-    nodes = PitchNodes(0.0, 0.01, [0.1, 0.5], [1.0, 3.0], [100.0, 200.0],
-                       np.array([[0.0, 1.0, 3.0], [0.0, 2.0, 4.0]]), 0.5)
+    nodes = PitchNodes(
+        0.0, 0.01, [0.1, 0.5], [1.0, 3.0], [100.0, 200.0], np.array([[0.0, 1.0, 3.0], [0.0, 2.0, 4.0]]), 0.5
+    )
     alpha, rate = -0.75 * DEG, 0.3
     da, dr = nodes.scalar_right_hand_side()(0.0025, alpha, rate)
     assert da == rate
@@ -239,7 +251,8 @@ def test_right_hand_side_interpolates_in_time_and_alpha_by_hand():
     assert dr == pytest.approx((0.2 + 1.5 * 3.25) * rate - 125.0 * 5 * DEG, rel=1e-13)
     # the solve_ivp form gives the same numbers
     assert nodes.right_hand_side()(0.0025, [alpha, rate]) == nodes.scalar_right_hand_side()(
-        0.0025, alpha, rate)
+        0.0025, alpha, rate
+    )
 
 
 def test_pitch_terms_are_eq_6():
@@ -252,21 +265,21 @@ def test_pitch_terms_are_eq_6():
     cmq = 0.37
     b_eq6 = -(rho * v * s / (2 * m)) * (-aero.cl_alpha + m * d * d / (2 * iyy) * cmq)
     assert -(terms.heave + terms.damping * cmq) == pytest.approx(b_eq6, rel=1e-14)
-    assert terms.stiffness == pytest.approx(-(rho * v * v * s * d / (2 * iyy)) * aero.cm_alpha,
-                                            rel=1e-14)
+    assert terms.stiffness == pytest.approx(-(rho * v * v * s * d / (2 * iyy)) * aero.cm_alpha, rel=1e-14)
     assert terms.stiffness > 0 and terms.heave > 0  # stable static moment; lift slope < 0
 
 
 def test_harmonic_envelope_is_the_amplitude_of_an_undamped_oscillation():
     osc = Oscillator(0.0, 2.0)
     sol = integrate_pitch(osc.nodes, 3.0 * DEG, 0.0)
-    env = harmonic_envelope(sol.alpha, sol.alpha_dot, np.full(sol.alpha.size, W0 ** 2))
+    env = harmonic_envelope(sol.alpha, sol.alpha_dot, np.full(sol.alpha.size, W0**2))
     # invariant of the exact solution; the integrator's error is < 5 rtol (as above)
     np.testing.assert_allclose(env, 3.0 * DEG, rtol=SCIPY_BOUND * RTOL)
     assert harmonic_envelope(0.1, 0.2, 4.0) == pytest.approx(math.sqrt(0.01 + 0.04 / 4.0))
     assert harmonic_envelope(-0.1, 5.0, 0.0) == 0.1  # no restoring moment: |alpha|
-    np.testing.assert_array_equal(harmonic_envelope(np.array([-0.1]), np.array([1.0]),
-                                                    np.array([-1.0])), [0.1])
+    np.testing.assert_array_equal(
+        harmonic_envelope(np.array([-0.1]), np.array([1.0]), np.array([-1.0])), [0.1]
+    )
 
 
 def test_non_finite_coefficients_raise_integration_error():

@@ -13,9 +13,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from siad_sim_nodes.core.tables import (
+    ScalarInterpolator,
+    check_provenance,
+    data_path,
+    load_grid_table,
+    load_mach_table,
+    read_table,
+)
 from siad_sim_nodes.errors import ConfigurationError, TableError
-from siad_sim_nodes.core.tables import (ScalarInterpolator, check_provenance, data_path,
-                                        load_grid_table, load_mach_table, read_table)
 
 DATA_DIR = data_path("aeroshell_static.csv").parent
 PACKAGED = sorted(p.name for p in DATA_DIR.glob("*.csv"))
@@ -102,6 +108,7 @@ def test_reconstructed_tables_say_so_plainly():
 
 # --- the loader on malformed input -------------------------------------------------------------
 
+
 def write(tmp_path: Path, text: str, name="bad.csv") -> Path:
     path = tmp_path / name
     path.write_text(text)
@@ -114,14 +121,16 @@ MALFORMED = {
     "nan_value": (GOOD_HEADER + "mach,cd\n1.0,nan\n2.0,1.0\n", "non-finite"),
     "no_rows": (GOOD_HEADER + "mach,cd\n", "no data rows"),
     "empty": ("", "no header row"),
-    "missing_source": (GOOD_HEADER.replace("# source.cd: test\n", "") + "mach,cd\n1,1\n2,1\n",
-                       "source.cd"),
-    "missing_units": (GOOD_HEADER.replace("# units.mach: 1\n", "") + "mach,cd\n1,1\n2,1\n",
-                      "units.mach"),
-    "missing_extrapolation": (GOOD_HEADER.replace("# extrapolation: hold the end values\n", "")
-                              + "mach,cd\n1,1\n2,1\n", "extrapolation"),
-    "missing_reconstructed": (GOOD_HEADER.replace("# reconstructed: no -- test data\n", "")
-                              + "mach,cd\n1,1\n2,1\n", "reconstructed"),
+    "missing_source": (GOOD_HEADER.replace("# source.cd: test\n", "") + "mach,cd\n1,1\n2,1\n", "source.cd"),
+    "missing_units": (GOOD_HEADER.replace("# units.mach: 1\n", "") + "mach,cd\n1,1\n2,1\n", "units.mach"),
+    "missing_extrapolation": (
+        GOOD_HEADER.replace("# extrapolation: hold the end values\n", "") + "mach,cd\n1,1\n2,1\n",
+        "extrapolation",
+    ),
+    "missing_reconstructed": (
+        GOOD_HEADER.replace("# reconstructed: no -- test data\n", "") + "mach,cd\n1,1\n2,1\n",
+        "reconstructed",
+    ),
     "decreasing_axis": (GOOD_HEADER + "mach,cd\n2.0,1.0\n1.0,1.0\n", "strictly increasing"),
     "repeated_axis": (GOOD_HEADER + "mach,cd\n1.0,1.0\n1.0,1.0\n", "strictly increasing"),
     "missing_column": (GOOD_HEADER.replace("cd", "cl") + "mach,cl\n1,1\n2,1\n", "missing columns"),
@@ -195,6 +204,7 @@ def test_comments_and_blank_lines_are_skipped(tmp_path):
 
 
 # --- interpolation ---------------------------------------------------------------------------
+
 
 def test_mach_table_interpolates_linearly_and_holds_the_ends(tmp_path):
     path = write(tmp_path, GOOD_HEADER + "mach,cd\n1.0,1.0\n2.0,3.0\n4.0,2.0\n", "interp.csv")

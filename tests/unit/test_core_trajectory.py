@@ -15,12 +15,18 @@ import pytest
 from siad_sim_nodes.core.aerodynamics import StaticAeroTable
 from siad_sim_nodes.core.atmosphere import ConstantAtmosphere, make_atmosphere
 from siad_sim_nodes.core.damping import PitchDampingModel
-from siad_sim_nodes.errors import ConfigurationError, IntegrationError
 from siad_sim_nodes.core.planet import FLAT_NO_GRAVITY, MARS
-from siad_sim_nodes.core.trajectory import (EndConditions, MachTrigger, TrajectoryState,
-                                            derivatives, euler_step, flight_condition,
-                                            integrate_trajectory)
+from siad_sim_nodes.core.trajectory import (
+    EndConditions,
+    MachTrigger,
+    TrajectoryState,
+    derivatives,
+    euler_step,
+    flight_condition,
+    integrate_trajectory,
+)
 from siad_sim_nodes.core.vehicle import Aeroshell, Vehicle
+from siad_sim_nodes.errors import ConfigurationError, IntegrationError
 
 
 def test_mars_constants_are_the_papers():
@@ -46,8 +52,9 @@ def test_derivatives_by_hand_descending():
     dv, dgamma, dh = derivatives(state, 0.0049, 1.63, 17.349, 3500.0)
     k = 0.0049 * 1400.0 * 17.349 / (2 * 3500.0)
     assert dv == pytest.approx(-k * 1400.0 * 1.63 - 3.71 * math.sin(g), rel=1e-14)
-    assert dgamma == pytest.approx(-(3.71 / 1400.0 - 1400.0 / (3_396_000.0 + 13_500.0)) * math.cos(g),
-                                   rel=1e-14)
+    assert dgamma == pytest.approx(
+        -(3.71 / 1400.0 - 1400.0 / (3_396_000.0 + 13_500.0)) * math.cos(g), rel=1e-14
+    )
     assert dh == pytest.approx(1400.0 * math.sin(g), rel=1e-14)
     # lift (C_L = 0.1) adds rho V S C_L / 2m to dgamma/dt
     _, dgamma_lift, _ = derivatives(state, 0.0049, 1.63, 17.349, 3500.0, lift_coefficient=0.1)
@@ -77,13 +84,16 @@ def test_flight_condition():
     air = atmosphere(13_500.0)
     cond = flight_condition(TrajectoryState(0.0, 1400.0, 0.0, 13_500.0), atmosphere)
     assert cond.mach == pytest.approx(1400.0 / air.speed_of_sound, rel=1e-15)
-    assert cond.dynamic_pressure == pytest.approx(0.5 * air.density * 1400.0 ** 2, rel=1e-15)
+    assert cond.dynamic_pressure == pytest.approx(0.5 * air.density * 1400.0**2, rel=1e-15)
 
 
 def ballistic_vehicle(cd=1.5, diameter=0.5, mass=10.0):
-    return Vehicle(None, aeroshell=Aeroshell(diameter=diameter, mass=mass, iyy=1.0),
-                   damping_model=PitchDampingModel.constant(0.0),
-                   aeroshell_aero=StaticAeroTable.constant(cd, -cd, -0.1))
+    return Vehicle(
+        None,
+        aeroshell=Aeroshell(diameter=diameter, mass=mass, iyy=1.0),
+        damping_model=PitchDampingModel.constant(0.0),
+        aeroshell_aero=StaticAeroTable.constant(cd, -cd, -0.1),
+    )
 
 
 def test_euler_is_first_order_against_the_exact_drag_decay():
@@ -94,10 +104,14 @@ def test_euler_is_first_order_against_the_exact_drag_decay():
     exact = v0 / (1 + k * v0 * t_end)
     errors = []
     for dt in (0.004, 0.002, 0.001):
-        history = integrate_trajectory(ballistic_vehicle(cd, d, m), ConstantAtmosphere(rho),
-                                       TrajectoryState(0.0, v0, 0.0, 0.0), dt,
-                                       EndConditions(mach_floor=0.0, min_altitude=-1.0,
-                                                     max_time=t_end), body=FLAT_NO_GRAVITY)
+        history = integrate_trajectory(
+            ballistic_vehicle(cd, d, m),
+            ConstantAtmosphere(rho),
+            TrajectoryState(0.0, v0, 0.0, 0.0),
+            dt,
+            EndConditions(mach_floor=0.0, min_altitude=-1.0, max_time=t_end),
+            body=FLAT_NO_GRAVITY,
+        )
         assert history.end_reason == "time_limit"
         assert history.time[-1] == pytest.approx(t_end, abs=1e-9)
         errors.append(abs(history.velocity[-1] - exact))
@@ -112,8 +126,9 @@ def nominal_start(atmosphere):
 
 def test_run_ends_at_the_mach_floor_with_exact_node_times():
     atmosphere = make_atmosphere()
-    history = integrate_trajectory(Vehicle("iso"), atmosphere, nominal_start(atmosphere), 0.01,
-                                   EndConditions(mach_floor=2.0))
+    history = integrate_trajectory(
+        Vehicle("iso"), atmosphere, nominal_start(atmosphere), 0.01, EndConditions(mach_floor=2.0)
+    )
     assert history.end_reason == "mach_floor"
     assert history.mach[-1] <= 2.0 < history.mach[-2]
     np.testing.assert_array_equal(history.time, 0.01 * np.arange(history.time.size))
@@ -127,11 +142,13 @@ def test_run_ends_at_the_mach_floor_with_exact_node_times():
 
 def test_run_ends_on_the_time_limit_and_on_the_ground():
     atmosphere = make_atmosphere()
-    timed = integrate_trajectory(Vehicle("tc"), atmosphere, nominal_start(atmosphere), 0.01,
-                                 EndConditions(max_time=3.0))
+    timed = integrate_trajectory(
+        Vehicle("tc"), atmosphere, nominal_start(atmosphere), 0.01, EndConditions(max_time=3.0)
+    )
     assert timed.end_reason == "time_limit" and timed.time[-1] == pytest.approx(3.0, abs=1e-9)
-    grounded = integrate_trajectory(Vehicle(None), atmosphere, nominal_start(atmosphere), 0.05,
-                                    EndConditions(mach_floor=0.0))
+    grounded = integrate_trajectory(
+        Vehicle(None), atmosphere, nominal_start(atmosphere), 0.05, EndConditions(mach_floor=0.0)
+    )
     assert grounded.end_reason == "ground"
     assert grounded.altitude[-1] <= 0.0 < grounded.altitude[-2]
 
@@ -147,11 +164,17 @@ def test_end_condition_reasons_and_priority():
     assert end.reason(TrajectoryState(10.0, 300.0, 0.0, -1.0), 0.5) == "mach_floor"
 
 
-@pytest.mark.parametrize("kwargs,name", [
-    ({"mach_floor": 6.0}, "mach_floor"), ({"mach_floor": -0.1}, "mach_floor"),
-    ({"mach_floor": math.nan}, "mach_floor"), ({"max_time": 0.0}, "max_time"),
-    ({"max_time": math.inf}, "max_time"), ({"min_altitude": math.inf}, "min_altitude"),
-])
+@pytest.mark.parametrize(
+    "kwargs,name",
+    [
+        ({"mach_floor": 6.0}, "mach_floor"),
+        ({"mach_floor": -0.1}, "mach_floor"),
+        ({"mach_floor": math.nan}, "mach_floor"),
+        ({"max_time": 0.0}, "max_time"),
+        ({"max_time": math.inf}, "max_time"),
+        ({"min_altitude": math.inf}, "min_altitude"),
+    ],
+)
 def test_bad_end_conditions(kwargs, name):
     with pytest.raises(ConfigurationError, match=name):
         EndConditions(**kwargs)
@@ -187,7 +210,7 @@ def test_iso_and_tc_trajectories_are_identical_until_inflation_starts():
     k = int(round(iso.deploy_time / 0.01))
     # the node after the deploy node still uses f = 0 drag (inflation acts from the next step)
     for name in ("velocity", "altitude", "flight_path_angle", "mach"):
-        np.testing.assert_array_equal(getattr(iso, name)[:k + 2], getattr(tc, name)[:k + 2])
+        np.testing.assert_array_equal(getattr(iso, name)[: k + 2], getattr(tc, name)[: k + 2])
     assert iso.velocity[k + 3] != tc.velocity[k + 3]
 
 

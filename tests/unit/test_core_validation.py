@@ -20,40 +20,108 @@ import math
 import numpy as np
 import pytest
 
+from siad_sim_nodes.core.validation import BallisticRangeProblem, default_step, solve_numerically
 from siad_sim_nodes.errors import ConfigurationError
-from siad_sim_nodes.core.validation import (BallisticRangeProblem, default_step,
-                                            solve_numerically)
 
 TOLERANCE_DEG = 0.01  # brief / paper Fig. 6 ("recreate the analytic solution nearly perfectly")
 
 # The issue's shot (a small ballistic-range model at sea-level density).
-ISSUE = dict(mass=0.08, iyy=1.0e-5, diameter=0.05, density=1.2, ca=1.6, cm_alpha=-0.15,
-             v0=850.0, v1=425.0, alpha0_deg=5.0)
+ISSUE = dict(
+    mass=0.08,
+    iyy=1.0e-5,
+    diameter=0.05,
+    density=1.2,
+    ca=1.6,
+    cm_alpha=-0.15,
+    v0=850.0,
+    v1=425.0,
+    alpha0_deg=5.0,
+)
 
 # Other shots, each physically reasonable; measured max error in the comment.
 OTHER_SHOTS = {
     # 0.5 kg, 10 cm model at half sea-level density, stable damping, 9.6 cycles: 2.4e-3 deg
-    "heavier-model": dict(mass=0.5, iyy=2e-4, diameter=0.1, density=0.6, ca=1.5, cm_alpha=-0.2,
-                          cmq=-0.3, v0=1200.0, v1=500.0, alpha0_deg=3.0),
+    "heavier-model": dict(
+        mass=0.5,
+        iyy=2e-4,
+        diameter=0.1,
+        density=0.6,
+        ca=1.5,
+        cm_alpha=-0.2,
+        cmq=-0.3,
+        v0=1200.0,
+        v1=500.0,
+        alpha0_deg=3.0,
+    ),
     # dynamically unstable (C_mq = +0.4, mu = 2.3), amplitude grows 2.5x in 3 cycles: 2.9e-4 deg
-    "unstable": dict(mass=0.2, iyy=4e-5, diameter=0.06, density=1.0, ca=1.4, cm_alpha=-0.1,
-                     cmq=0.4, v0=900.0, v1=600.0, alpha0_deg=2.0),
+    "unstable": dict(
+        mass=0.2,
+        iyy=4e-5,
+        diameter=0.06,
+        density=1.0,
+        ca=1.4,
+        cm_alpha=-0.1,
+        cmq=0.4,
+        v0=900.0,
+        v1=600.0,
+        alpha0_deg=2.0,
+    ),
     # full-scale aeroshell of Table 2 at Mars density, 11.5 cycles: 1.3e-3 deg
-    "full-scale-mars": dict(mass=3500.0, iyy=3800.0, diameter=4.7, density=0.01, ca=1.6,
-                            cm_alpha=-0.16, cmq=-0.4, v0=1400.0, v1=700.0, alpha0_deg=2.0),
+    "full-scale-mars": dict(
+        mass=3500.0,
+        iyy=3800.0,
+        diameter=4.7,
+        density=0.01,
+        ca=1.6,
+        cm_alpha=-0.16,
+        cmq=-0.4,
+        v0=1400.0,
+        v1=700.0,
+        alpha0_deg=2.0,
+    ),
     # low-density range, strongly damped (mu = -1.3), 18.6 cycles, 8 deg start: 5.3e-3 deg
-    "low-density-many-cycles": dict(mass=1.2, iyy=1.5e-3, diameter=0.15, density=0.05, ca=1.55,
-                                    cm_alpha=-0.12, cmq=-0.8, v0=1000.0, v1=400.0, alpha0_deg=8.0),
+    "low-density-many-cycles": dict(
+        mass=1.2,
+        iyy=1.5e-3,
+        diameter=0.15,
+        density=0.05,
+        ca=1.55,
+        cm_alpha=-0.12,
+        cmq=-0.8,
+        v0=1000.0,
+        v1=400.0,
+        alpha0_deg=8.0,
+    ),
     # stiff static moment (C_m_alpha = -0.25), 7.2 cycles over a 1.5:1 speed range: 5.3e-4 deg
-    "stiff": dict(mass=0.3, iyy=3e-5, diameter=0.05, density=1.2, ca=1.6, cm_alpha=-0.25,
-                  cmq=-0.2, v0=1500.0, v1=1000.0, alpha0_deg=3.0),
+    "stiff": dict(
+        mass=0.3,
+        iyy=3e-5,
+        diameter=0.05,
+        density=1.2,
+        ca=1.6,
+        cm_alpha=-0.25,
+        cmq=-0.2,
+        v0=1500.0,
+        v1=1000.0,
+        alpha0_deg=3.0,
+    ),
     # strongly unstable (C_mq = +1.0, mu = 4.1): 1.5e-4 deg
     "strongly-unstable": dict(ISSUE, cmq=1.0, v1=600.0, alpha0_deg=1.0),
 }
 
 # 70 cycles over a 5:1 speed range: Euler's phase error at the default step is 0.24 deg.
-LONG_SHOT = dict(mass=0.05, iyy=2e-6, diameter=0.03, density=0.3, ca=1.2, cm_alpha=-0.3,
-                 cmq=-0.1, v0=2000.0, v1=400.0, alpha0_deg=4.0)
+LONG_SHOT = dict(
+    mass=0.05,
+    iyy=2e-6,
+    diameter=0.03,
+    density=0.3,
+    ca=1.2,
+    cm_alpha=-0.3,
+    cmq=-0.1,
+    v0=2000.0,
+    v1=400.0,
+    alpha0_deg=4.0,
+)
 
 
 @pytest.mark.parametrize("cmq", [-0.5, 0.0, 0.2])
@@ -76,13 +144,14 @@ def test_other_shots_match_the_analytic_solution(name):
 def alpha_with_nu(problem, t_since_start, nu):
     t0 = problem.analytic_time(problem.v0)
     t = t0 + np.asarray(t_since_start)
-    return np.degrees(math.radians(problem.alpha0_deg) * (t / t0) ** problem.mu
-                      * np.cos(nu * np.log(t / t0)))
+    return np.degrees(math.radians(problem.alpha0_deg) * (t / t0) ** problem.mu * np.cos(nu * np.log(t / t0)))
 
 
-@pytest.mark.parametrize("shot", [dict(ISSUE, cmq=0.2), OTHER_SHOTS["unstable"],
-                                  OTHER_SHOTS["strongly-unstable"]],
-                         ids=["issue-cmq+0.2", "unstable", "strongly-unstable"])
+@pytest.mark.parametrize(
+    "shot",
+    [dict(ISSUE, cmq=0.2), OTHER_SHOTS["unstable"], OTHER_SHOTS["strongly-unstable"]],
+    ids=["issue-cmq+0.2", "unstable", "strongly-unstable"],
+)
 def test_papers_eq14_without_mu_squared_would_not_match(shot):
     """Eq. 14 writes nu = sqrt(b0); with |mu| of 1.6-4 the missing mu^2 shifts the frequency
     enough that the numerical solution misses that curve by more than 5x the tolerance,
@@ -101,12 +170,12 @@ def cauchy_euler_residual(problem, nu, t):
     form: with L = ln t, a' = t^(mu-1) (mu c - nu s), a'' = t^(mu-2) ((mu(mu-1) - nu^2) c
     - nu (2 mu - 1) s)."""
     mu = problem.mu
-    a1 = -(1.0 + problem.mass * problem.diameter ** 2 * problem.cmq / (2 * problem.iyy * problem.ca))
+    a1 = -(1.0 + problem.mass * problem.diameter**2 * problem.cmq / (2 * problem.iyy * problem.ca))
     c, s = np.cos(nu * np.log(t)), np.sin(nu * np.log(t))
-    a = t ** mu * c
+    a = t**mu * c
     da = t ** (mu - 1) * (mu * c - nu * s)
-    dda = t ** (mu - 2) * ((mu * (mu - 1) - nu ** 2) * c - nu * (2 * mu - 1) * s)
-    residual = t ** 2 * dda + a1 * t * da + problem.b0 * a
+    dda = t ** (mu - 2) * ((mu * (mu - 1) - nu**2) * c - nu * (2 * mu - 1) * s)
+    residual = t**2 * dda + a1 * t * da + problem.b0 * a
     return float(np.max(np.abs(residual)) / np.max(np.abs(problem.b0 * a)))
 
 
@@ -116,13 +185,15 @@ def test_only_the_exact_nu_solves_eq_11():
     problem = BallisticRangeProblem(cmq=0.2, **ISSUE)
     t = np.linspace(problem.analytic_time(850.0), problem.analytic_time(425.0), 1001)
     assert cauchy_euler_residual(problem, problem.nu, t) < 1e-12
-    assert cauchy_euler_residual(problem, problem.nu_paper, t) > 0.5 * problem.mu ** 2 / problem.b0
-    assert problem.b0 > problem.mu ** 2  # oscillatory
+    assert cauchy_euler_residual(problem, problem.nu_paper, t) > 0.5 * problem.mu**2 / problem.b0
+    assert problem.b0 > problem.mu**2  # oscillatory
 
 
-@pytest.mark.parametrize("shot", [dict(ISSUE, cmq=0.0), OTHER_SHOTS["heavier-model"],
-                                  OTHER_SHOTS["full-scale-mars"], LONG_SHOT],
-                         ids=["issue-cmq0", "heavier-model", "full-scale-mars", "long-shot"])
+@pytest.mark.parametrize(
+    "shot",
+    [dict(ISSUE, cmq=0.0), OTHER_SHOTS["heavier-model"], OTHER_SHOTS["full-scale-mars"], LONG_SHOT],
+    ids=["issue-cmq0", "heavier-model", "full-scale-mars", "long-shot"],
+)
 def test_error_is_eulers_phase_error(shot):
     """Measured error / predicted (module docstring) is 0.92-0.99 on these shots: the
     prediction is the envelope of the phase error, so the ratio lies in (0.7, 1.1]."""
@@ -158,15 +229,23 @@ def test_analytic_solution_properties():
     h = 1e-6 * t0
     slope = (problem.analytic_alpha(t0 + h) - problem.analytic_alpha(t0 - h)) / (2 * h)
     assert slope == pytest.approx(problem.analytic_alpha_dot0, rel=1e-5)
-    assert problem.mu == pytest.approx(1 + 0.08 * 0.05 ** 2 * -0.5 / (4 * 1e-5 * 1.6), rel=1e-14)
+    assert problem.mu == pytest.approx(1 + 0.08 * 0.05**2 * -0.5 / (4 * 1e-5 * 1.6), rel=1e-14)
     assert problem.cycles == pytest.approx(problem.nu * math.log(2.0) / (2 * math.pi), rel=1e-14)
 
 
-@pytest.mark.parametrize("change,name", [
-    ({"mass": 0.0}, "mass"), ({"iyy": -1.0}, "iyy"), ({"density": math.nan}, "density"),
-    ({"v1": 900.0}, "v1"), ({"cm_alpha": 0.1}, "cm_alpha"), ({"cmq": math.inf}, "cmq"),
-    ({"alpha0_deg": 0.0}, "alpha0_deg"), ({"alpha0_deg": 25.0}, "alpha0_deg"),
-])
+@pytest.mark.parametrize(
+    "change,name",
+    [
+        ({"mass": 0.0}, "mass"),
+        ({"iyy": -1.0}, "iyy"),
+        ({"density": math.nan}, "density"),
+        ({"v1": 900.0}, "v1"),
+        ({"cm_alpha": 0.1}, "cm_alpha"),
+        ({"cmq": math.inf}, "cmq"),
+        ({"alpha0_deg": 0.0}, "alpha0_deg"),
+        ({"alpha0_deg": 25.0}, "alpha0_deg"),
+    ],
+)
 def test_bad_problems_name_the_parameter(change, name):
     kwargs = dict(ISSUE, cmq=0.0)
     kwargs.update(change)

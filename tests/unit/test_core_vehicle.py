@@ -16,20 +16,32 @@ import numpy as np
 import pytest
 
 from siad_sim_nodes.core.atmosphere import make_atmosphere
+from siad_sim_nodes.core.trajectory import EndConditions, MachTrigger, TrajectoryState, integrate_trajectory
+from siad_sim_nodes.core.vehicle import (
+    CONFIG_AEROSHELL,
+    CONFIG_INFLATING,
+    CONFIG_SIAD,
+    ISOTENSOID,
+    TENSION_CONE,
+    Aeroshell,
+    Vehicle,
+    inflation_fraction,
+    resolve_siad,
+)
 from siad_sim_nodes.errors import ConfigurationError
-from siad_sim_nodes.core.trajectory import (EndConditions, MachTrigger, TrajectoryState,
-                                            integrate_trajectory)
-from siad_sim_nodes.core.vehicle import (CONFIG_AEROSHELL, CONFIG_INFLATING, CONFIG_SIAD,
-                                         ISOTENSOID, TENSION_CONE, Aeroshell, Vehicle,
-                                         inflation_fraction, resolve_siad)
 
 FIELDS = ("cd", "cl_alpha", "cm_alpha", "reference_diameter", "reference_area", "mass", "iyy")
 
 
 def test_aeroshell_is_table_2():
     shell = Aeroshell()
-    assert (shell.half_angle_deg, shell.diameter, shell.mass, shell.iyy, shell.xcg_over_d) == \
-        (70.0, 4.7, 3500.0, 3800.0, 0.3)
+    assert (shell.half_angle_deg, shell.diameter, shell.mass, shell.iyy, shell.xcg_over_d) == (
+        70.0,
+        4.7,
+        3500.0,
+        3800.0,
+        0.3,
+    )
 
 
 def test_siads_are_table_3():
@@ -46,19 +58,31 @@ def test_inflated_properties_and_the_papers_ratios():
         assert state.mass == 3500.0 + siad.inflated.mass - siad.stowed.mass
         assert state.iyy == 3800.0 + siad.inflated.iyy - siad.stowed.iyy
         assert state.reference_diameter == siad.diameter
-        assert state.reference_area == pytest.approx(math.pi * siad.diameter ** 2 / 4, rel=1e-15)
+        assert state.reference_area == pytest.approx(math.pi * siad.diameter**2 / 4, rel=1e-15)
         assert (state.iyy - 3800.0) / 3800.0 < 0.10  # paper Sec. III.B: less than 10 %
     shell = Vehicle(None).aero_state(4.0, 0.0)
     iso = Vehicle("iso").aero_state(4.0, 1.0)
-    ratio = lambda s: s.mass * s.reference_diameter ** 2 / (2 * s.iyy)  # noqa: E731
+
+    def ratio(s):
+        return s.mass * s.reference_diameter**2 / (2 * s.iyy)
+
     assert ratio(shell) == pytest.approx(10.0, rel=0.05)  # physics notes: ~10
-    assert ratio(iso) == pytest.approx(50.0, rel=0.10)    # physics notes: ~50
+    assert ratio(iso) == pytest.approx(50.0, rel=0.10)  # physics notes: ~50
 
 
-@pytest.mark.parametrize("name,expected", [
-    ("iso", "isotensoid"), ("Isotensoid", "isotensoid"), ("tc", "tension_cone"),
-    ("tension-cone", "tension_cone"), (" TC ", "tension_cone"), ("none", None), ("aeroshell", None),
-    (None, None)])
+@pytest.mark.parametrize(
+    "name,expected",
+    [
+        ("iso", "isotensoid"),
+        ("Isotensoid", "isotensoid"),
+        ("tc", "tension_cone"),
+        ("tension-cone", "tension_cone"),
+        (" TC ", "tension_cone"),
+        ("none", None),
+        ("aeroshell", None),
+        (None, None),
+    ],
+)
 def test_resolve_siad_aliases(name, expected):
     siad = resolve_siad(name)
     assert (siad.name if siad else None) == expected
@@ -101,16 +125,18 @@ def test_blend_is_linear_and_continuous_in_f(siad):
         assert (a0.cd, a0.cl_alpha, a0.cm_alpha) == (shell.cd, shell.cl_alpha, shell.cm_alpha)
         np.testing.assert_array_equal(a0.cmq_slice, vehicle.damping.aeroshell_slice(mach))
         siad_aero = vehicle.siad_aero(mach)
-        for got, want in ((a1.cd, siad_aero.cd), (a1.cl_alpha, siad_aero.cl_alpha),
-                          (a1.cm_alpha, siad_aero.cm_alpha)):
+        for got, want in (
+            (a1.cd, siad_aero.cd),
+            (a1.cl_alpha, siad_aero.cl_alpha),
+            (a1.cm_alpha, siad_aero.cm_alpha),
+        ):
             assert got == pytest.approx(want, rel=1e-14)
         assert (a0.configuration, a1.configuration) == (CONFIG_AEROSHELL, CONFIG_SIAD)
         # linear: the midpoint is the mean of the ends (to rounding)
         for name in ("cd", "cl_alpha", "cm_alpha", "mass", "iyy", "reference_diameter"):
             mean = 0.5 * (getattr(a0, name) + getattr(a1, name))
             assert getattr(ah, name) == pytest.approx(mean, rel=1e-14)
-        np.testing.assert_allclose(ah.cmq_slice, 0.5 * (a0.cmq_slice + a1.cmq_slice),
-                                   rtol=0, atol=1e-14)
+        np.testing.assert_allclose(ah.cmq_slice, 0.5 * (a0.cmq_slice + a1.cmq_slice), rtol=0, atol=1e-14)
         # continuous at both ends: a step of 1e-9 in f moves a field by at most
         # 1e-9 |X(1) - X(0)| (the blend's slope), plus rounding (1e-12 relative)
         for f_a, f_b in ((0.0, 1e-9), (1.0 - 1e-9, 1.0)):
@@ -154,17 +180,20 @@ def test_vectorized_and_scalar_aero_agree():
         np.testing.assert_allclose(row.cmq_slice, state.cmq_slice, rtol=0, atol=1e-14)
         assert row.configuration == state.configuration
         cd, area, mass = vehicle.drag_terms(float(mach[i]), float(f[i]))
-        assert (cd, area, mass) == (pytest.approx(state.cd, rel=1e-14),
-                                    pytest.approx(state.reference_area, rel=1e-14),
-                                    pytest.approx(state.mass, rel=1e-14))
+        assert (cd, area, mass) == (
+            pytest.approx(state.cd, rel=1e-14),
+            pytest.approx(state.reference_area, rel=1e-14),
+            pytest.approx(state.mass, rel=1e-14),
+        )
 
 
 def test_inflation_in_a_trajectory_starts_at_mach_5_and_lasts_one_second():
     """Deploy at the first node with Mach <= 5, then f = (t - t_deploy) / 1 s, clipped."""
     atmosphere = make_atmosphere()
     start = TrajectoryState(0.0, 6.0 * atmosphere(13_500.0).speed_of_sound, 0.0, 13_500.0)
-    history = integrate_trajectory(Vehicle("iso"), atmosphere, start, 0.01,
-                                   EndConditions(max_time=12.0), MachTrigger(5.0))
+    history = integrate_trajectory(
+        Vehicle("iso"), atmosphere, start, 0.01, EndConditions(max_time=12.0), MachTrigger(5.0)
+    )
     td = history.deploy_time
     k = int(round(td / 0.01))
     assert history.mach[k] <= 5.0 < history.mach[k - 1]

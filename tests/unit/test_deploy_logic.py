@@ -7,10 +7,9 @@ from dataclasses import replace
 
 import pytest
 
-from siad_sim_nodes.errors import ConfigurationError
 from siad_sim_nodes.core.sensors import SensedAirData
-from siad_sim_nodes.flight_software import (CommandType, DeployLogicParameters, DeployStateMachine,
-                                            State)
+from siad_sim_nodes.errors import ConfigurationError
+from siad_sim_nodes.flight_software import CommandType, DeployLogicParameters, DeployStateMachine, State
 
 DT = 0.01
 DEG = math.pi / 180.0
@@ -53,13 +52,19 @@ def by_type(issued, kind):
 
 # --- SIAD trigger and persistence --------------------------------------------------------------
 
+
 def test_nominal_sequence_walks_every_state_in_order():
     logic = DeployStateMachine(DeployLogicParameters(policy="mach_target", mach_target=2.0))
     issued, _ = fly(logic, 3000)
     assert [t.state for t in logic.history] == [
-        "CRUISE", "SIAD_ARMED", "SIAD_DEPLOYED", "CHUTE_ARMED", "CHUTE_DEPLOYED"]
-    siad, = by_type(issued, CommandType.SIAD_DEPLOY)
-    chute, = by_type(issued, CommandType.PARACHUTE_DEPLOY)
+        "CRUISE",
+        "SIAD_ARMED",
+        "SIAD_DEPLOYED",
+        "CHUTE_ARMED",
+        "CHUTE_DEPLOYED",
+    ]
+    (siad,) = by_type(issued, CommandType.SIAD_DEPLOY)
+    (chute,) = by_type(issued, CommandType.PARACHUTE_DEPLOY)
     # first tick with Mach <= 5 is t = 10.00 s; persistence 3 at 20 Hz -> t = 10.10 s
     assert siad.sim_time == pytest.approx(10.10)
     assert siad.sensed_mach == pytest.approx(mach_profile(10.10))
@@ -78,7 +83,7 @@ def test_noise_spikes_do_not_trigger_the_siad_before_the_persistence_filter_is_m
 
     logic = DeployStateMachine(params)
     issued, states = fly(logic, 1200, mach=mach)
-    siad, = by_type(issued, CommandType.SIAD_DEPLOY)
+    (siad,) = by_type(issued, CommandType.SIAD_DEPLOY)
     assert siad.sim_time == pytest.approx(10.10)  # not at 9.50, 9.65 or 9.80 s
     assert all(s != State.SIAD_DEPLOYED for s in states[:1010])
     assert not logic.faults
@@ -92,7 +97,7 @@ def test_noise_spikes_do_not_trigger_the_siad_before_the_persistence_filter_is_m
 def test_a_wild_spike_is_rejected_as_an_outlier_without_disqualifying_mach():
     logic = DeployStateMachine(DeployLogicParameters())
     issued, _ = fly(logic, 1200, mach=lambda t: 3.0 if round(t / DT) in (400, 405) else mach_profile(t))
-    siad, = by_type(issued, CommandType.SIAD_DEPLOY)
+    (siad,) = by_type(issued, CommandType.SIAD_DEPLOY)
     assert siad.sim_time == pytest.approx(10.10) and not logic.faults
     assert [t.state for t in logic.history][:3] == ["CRUISE", "SIAD_ARMED", "SIAD_DEPLOYED"]
 
@@ -101,18 +106,19 @@ def test_a_slow_sensor_is_not_counted_twice_by_the_persistence_filter():
     # one sample every 10 steps (10 Hz) against 20 Hz logic: ticks without a new sample hold
     logic = DeployStateMachine(DeployLogicParameters(siad_persistence=3))
     issued, _ = fly(logic, 1300, every=10)
-    siad, = by_type(issued, CommandType.SIAD_DEPLOY)
+    (siad,) = by_type(issued, CommandType.SIAD_DEPLOY)
     assert siad.sim_time == pytest.approx(10.20)  # samples at 10.0, 10.1, 10.2
 
 
 # --- staleness watchdog and its fallback ---------------------------------------------------------
 
+
 def test_a_dropout_after_the_siad_triggers_the_backup_timer():
     params = DeployLogicParameters(staleness_limit_s=0.5, chute_backup_delay_s=11.0)
     logic = DeployStateMachine(params)
     issued, states = fly(logic, 2500, skip=lambda t: 12.0 <= t < 14.0)
-    siad, = by_type(issued, CommandType.SIAD_DEPLOY)
-    chute, = by_type(issued, CommandType.PARACHUTE_DEPLOY)
+    (siad,) = by_type(issued, CommandType.SIAD_DEPLOY)
+    (chute,) = by_type(issued, CommandType.PARACHUTE_DEPLOY)
     safe = [t for t in logic.history if t.state == "SAFE"]
     assert len(safe) == 1
     assert safe[0].time == pytest.approx(12.50)  # last sample 11.99 s, first tick with age > 0.5 s
@@ -127,8 +133,8 @@ def test_a_dropout_before_the_siad_deploys_it_on_the_siad_backup_timer():
     params = DeployLogicParameters(siad_backup_time_s=7.2, chute_backup_delay_s=11.0)
     logic = DeployStateMachine(params)
     issued, _ = fly(logic, 2000, skip=lambda t: t >= 3.0)  # data never come back
-    siad, = by_type(issued, CommandType.SIAD_DEPLOY)
-    chute, = by_type(issued, CommandType.PARACHUTE_DEPLOY)
+    (siad,) = by_type(issued, CommandType.SIAD_DEPLOY)
+    (chute,) = by_type(issued, CommandType.PARACHUTE_DEPLOY)
     assert siad.reason.startswith("backup_timer") and siad.sim_time == pytest.approx(7.2)
     assert siad.state == "SAFE"
     assert chute.sim_time == pytest.approx(18.2) and chute.reason.startswith("backup_timer")
@@ -139,8 +145,7 @@ def test_a_dropout_shorter_than_the_staleness_limit_changes_nothing():
     logic = DeployStateMachine(DeployLogicParameters(staleness_limit_s=0.5))
     issued, states = fly(logic, 2800, skip=lambda t: 12.0 <= t < 12.4)
     assert State.SAFE not in states
-    assert [(k, c.command, c.reason) for k, c in issued] == \
-        [(k, c.command, c.reason) for k, c in reference]
+    assert [(k, c.command, c.reason) for k, c in issued] == [(k, c.command, c.reason) for k, c in reference]
 
 
 def test_status_reports_staleness_and_the_fault():
@@ -152,12 +157,23 @@ def test_status_reports_staleness_and_the_fault():
     assert math.isnan(status.parachute_command_time)
     assert status.siad_command_time == pytest.approx(10.10)
     assert "stale" in status.fault
-    assert set(status.as_dict()) == {"step", "time", "state", "sensed_mach", "sensed_alpha_envelope",
-                                     "input_stale", "siad_commanded", "parachute_commanded",
-                                     "siad_command_time", "parachute_command_time", "fault"}
+    assert set(status.as_dict()) == {
+        "step",
+        "time",
+        "state",
+        "sensed_mach",
+        "sensed_alpha_envelope",
+        "input_stale",
+        "siad_commanded",
+        "parachute_commanded",
+        "siad_command_time",
+        "parachute_command_time",
+        "fault",
+    }
 
 
 # --- frozen sensor and implausible jumps ---------------------------------------------------------
+
 
 def test_a_frozen_mach_sensor_is_detected():
     params = DeployLogicParameters(frozen_samples=25)
@@ -167,7 +183,7 @@ def test_a_frozen_mach_sensor_is_detected():
         return mach_profile(min(t, 12.0))  # sticks at Mach 4.6 from t = 12 s, valid flag still true
 
     issued, states = fly(logic, 1400, mach=mach)
-    safe, = [t for t in logic.history if t.state == "SAFE"]
+    (safe,) = [t for t in logic.history if t.state == "SAFE"]
     # 25 identical samples: 12.00 .. 12.24 s; the next tick (12.25 s) acts
     assert safe.time == pytest.approx(12.25)
     assert "frozen" in safe.reason
@@ -181,13 +197,13 @@ def test_a_frozen_alpha_sensor_makes_the_alpha_guard_open_at_window_entry():
         return 6.0 * DEG * math.exp(0.4 * (t - 25.0)) * math.sin(6.0 * t)
 
     clean, _ = fly(DeployStateMachine(params), 4000, alpha=growing)
-    chute_clean, = by_type(clean, CommandType.PARACHUTE_DEPLOY)
+    (chute_clean,) = by_type(clean, CommandType.PARACHUTE_DEPLOY)
     assert chute_clean.reason.startswith("alpha_guard")
 
     logic = DeployStateMachine(params)
     frozen_value = growing(15.0)
     issued, _ = fly(logic, 4000, alpha=lambda t: growing(t) if t < 15.0 else frozen_value)
-    chute, = by_type(issued, CommandType.PARACHUTE_DEPLOY)
+    (chute,) = by_type(issued, CommandType.PARACHUTE_DEPLOY)
     assert chute.reason.startswith("alpha_lost") and "frozen" in chute.reason
     window_entry = next(t.time for t in logic.history if t.state == "CHUTE_ARMED")
     assert chute.sim_time == pytest.approx(window_entry)
@@ -213,6 +229,7 @@ def test_an_implausible_mach_jump_is_detected_and_a_plausible_change_is_not():
 
 # --- every command exactly once ---------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("policy", ["mach_target", "alpha_guard", "combined"])
 def test_each_command_is_issued_exactly_once(policy):
     logic = DeployStateMachine(DeployLogicParameters(policy=policy))
@@ -233,6 +250,7 @@ def test_each_command_is_issued_exactly_once_in_safe_too():
 
 # --- parachute policies ---------------------------------------------------------------------------
 
+
 def grow_at(t0, rate=0.8, base=1.0):
     """alpha(t) whose amplitude grows exponentially, base deg at t0."""
     return lambda t: base * DEG * math.exp(rate * (t - t0)) * math.sin(6.3 * t) + 1e-5 * t
@@ -243,7 +261,7 @@ def test_alpha_guard_opens_when_the_envelope_reaches_the_guard_inside_the_window
     logic = DeployStateMachine(params)
     alpha = grow_at(24.0)  # 5 deg amplitude ~2 s later, at Mach ~1.8
     issued, _ = fly(logic, 3500, alpha=alpha)
-    chute, = by_type(issued, CommandType.PARACHUTE_DEPLOY)
+    (chute,) = by_type(issued, CommandType.PARACHUTE_DEPLOY)
     assert chute.reason.startswith("alpha_guard")
     assert chute.sensed_alpha_envelope >= 5.0 * DEG
     # the envelope is a peak of |alpha| seen within the last envelope window
@@ -255,7 +273,7 @@ def test_alpha_guard_opens_when_the_envelope_reaches_the_guard_inside_the_window
 def test_alpha_guard_waits_for_the_window_then_opens_at_once():
     logic = DeployStateMachine(DeployLogicParameters(policy="alpha_guard"))
     issued, _ = fly(logic, 3500, alpha=lambda t: 8.0 * DEG * math.sin(6.3 * t) + 1e-5 * t)
-    chute, = by_type(issued, CommandType.PARACHUTE_DEPLOY)
+    (chute,) = by_type(issued, CommandType.PARACHUTE_DEPLOY)
     entry = next(t for t in logic.history if t.state == "CHUTE_ARMED")
     assert chute.sim_time == pytest.approx(entry.time) and chute.reason.startswith("alpha_guard")
     assert chute.sensed_mach <= 2.6
@@ -264,7 +282,7 @@ def test_alpha_guard_waits_for_the_window_then_opens_at_once():
 def test_alpha_guard_opens_at_the_window_floor_if_alpha_stays_small():
     logic = DeployStateMachine(DeployLogicParameters(policy="alpha_guard"))
     issued, _ = fly(logic, 4000)
-    chute, = by_type(issued, CommandType.PARACHUTE_DEPLOY)
+    (chute,) = by_type(issued, CommandType.PARACHUTE_DEPLOY)
     assert chute.reason.startswith("window_floor") and chute.sensed_mach <= 1.1
 
 
@@ -274,7 +292,7 @@ def test_combined_takes_the_earlier_of_guard_and_target():
     for alpha, expected in ((late, "mach_target"), (early, "alpha_guard")):
         logic = DeployStateMachine(DeployLogicParameters(policy="combined", mach_target=2.0))
         issued, _ = fly(logic, 3500, alpha=alpha)
-        chute, = by_type(issued, CommandType.PARACHUTE_DEPLOY)
+        (chute,) = by_type(issued, CommandType.PARACHUTE_DEPLOY)
         assert chute.reason.startswith(expected)
 
 
@@ -285,14 +303,14 @@ def test_the_envelope_estimator_rejects_a_single_sample_spike():
         return (20.0 * DEG if round(t / DT) == 2300 else 0.5 * DEG * math.sin(6.3 * t)) + 1e-5 * t
 
     issued, _ = fly(logic, 3500, alpha=alpha)
-    chute, = by_type(issued, CommandType.PARACHUTE_DEPLOY)
+    (chute,) = by_type(issued, CommandType.PARACHUTE_DEPLOY)
     assert chute.reason.startswith("window_floor")
 
 
 def test_command_carries_its_reason_and_the_sensed_values():
     logic = DeployStateMachine(DeployLogicParameters(policy="mach_target"))
     issued, _ = fly(logic, 2000)
-    (k, siad), = [(k, c) for k, c in issued if c.command == CommandType.SIAD_DEPLOY]
+    ((k, siad),) = [(k, c) for k, c in issued if c.command == CommandType.SIAD_DEPLOY]
     assert siad.step == k and siad.sim_time == pytest.approx(k * DT)
     assert siad.sensed_mach == mach_profile(k * DT)
     assert math.isfinite(siad.sensed_alpha) and siad.state == "SIAD_DEPLOYED"
@@ -301,17 +319,21 @@ def test_command_carries_its_reason_and_the_sensed_values():
 
 # --- parameters -------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("changes, key", [
-    ({"policy": "sometimes"}, "deploy_logic.policy"),
-    ({"chute_window_min_mach": 2.7}, "deploy_logic.chute_window_min_mach"),
-    ({"mach_target": 3.0}, "deploy_logic.mach_target"),
-    ({"logic_rate_hz": 30.0}, "deploy_logic.logic_rate_hz"),
-    ({"staleness_limit_s": -1.0}, "deploy_logic.staleness_limit_s"),
-    ({"siad_persistence": 0}, "deploy_logic.siad_persistence"),
-    ({"spike_filter_samples": 2}, "deploy_logic.spike_filter_samples"),
-    ({"alpha_guard_deg": 0.0}, "deploy_logic.alpha_guard_deg"),
-    ({"siad_arm_mach": 4.0}, "deploy_logic.siad_arm_mach"),
-])
+
+@pytest.mark.parametrize(
+    "changes, key",
+    [
+        ({"policy": "sometimes"}, "deploy_logic.policy"),
+        ({"chute_window_min_mach": 2.7}, "deploy_logic.chute_window_min_mach"),
+        ({"mach_target": 3.0}, "deploy_logic.mach_target"),
+        ({"logic_rate_hz": 30.0}, "deploy_logic.logic_rate_hz"),
+        ({"staleness_limit_s": -1.0}, "deploy_logic.staleness_limit_s"),
+        ({"siad_persistence": 0}, "deploy_logic.siad_persistence"),
+        ({"spike_filter_samples": 2}, "deploy_logic.spike_filter_samples"),
+        ({"alpha_guard_deg": 0.0}, "deploy_logic.alpha_guard_deg"),
+        ({"siad_arm_mach": 4.0}, "deploy_logic.siad_arm_mach"),
+    ],
+)
 def test_invalid_parameters_name_the_key(changes, key):
     with pytest.raises(ConfigurationError, match=key):
         replace(DeployLogicParameters(), **changes)

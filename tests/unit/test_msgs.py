@@ -14,8 +14,19 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 MSG_DIR = ROOT / "msgs" / "msg"
-SIZES = {"bool": 1, "uint8": 1, "int8": 1, "uint16": 2, "int16": 2, "uint32": 4, "int32": 4,
-         "float32": 4, "uint64": 8, "int64": 8, "float64": 8}
+SIZES = {
+    "bool": 1,
+    "uint8": 1,
+    "int8": 1,
+    "uint16": 2,
+    "int16": 2,
+    "uint32": 4,
+    "int32": 4,
+    "float32": 4,
+    "uint64": 8,
+    "int64": 8,
+    "float64": 8,
+}
 EXEMPT = {"RecorderStatus"}  # the recorder's own progress topic, not recorded
 
 

@@ -68,35 +68,77 @@ def alpha_of(step):
     return 0.1 * math.sin(0.05 * step)
 
 
-def write_run(folder, store, steps=200, *, alpha=alpha_of, events=((50, 1), (120, 2)),
-              event_time_shift=0.0, commands=((40, 1),), flush_every=None):
+def write_run(
+    folder,
+    store,
+    steps=200,
+    *,
+    alpha=alpha_of,
+    events=((50, 1), (120, 2)),
+    event_time_shift=0.0,
+    commands=((40, 1),),
+    flush_every=None,
+):
     """A synthetic run with BagWriter: /clock, pitch, aero (damping array), events, commands.
 
     Returns {topic: count}. FLUSH_EVERY: flush a chunk every that many steps.
     """
     writer = bag.BagWriter(folder)
-    for topic in (topics.CLOCK, topics.AERO, topics.PITCH, topics.VEHICLE_EVENTS,
-                  topics.DEPLOY_COMMAND):
+    for topic in (topics.CLOCK, topics.AERO, topics.PITCH, topics.VEHICLE_EVENTS, topics.DEPLOY_COMMAND):
         writer.declare_topic(topic, topics.TYPES[topic])
     for step in range(1, steps + 1):
         t = step * STEP_NS
         writer.write(topics.CLOCK, t, t, cdr(store, topics.TYPES[topics.CLOCK], t))
-        writer.write(topics.AERO, t, t, cdr(store, topics.TYPES[topics.AERO], t, step=step,
-                                            siad_type="isotensoid", cmq=-0.01 * step,
-                                            damping_cmq=np.arange(step % 4, dtype=np.float64)))
-        writer.write(topics.PITCH, t, t, cdr(store, topics.TYPES[topics.PITCH], t, step=step,
-                                             alpha=alpha(step)))
+        writer.write(
+            topics.AERO,
+            t,
+            t,
+            cdr(
+                store,
+                topics.TYPES[topics.AERO],
+                t,
+                step=step,
+                siad_type="isotensoid",
+                cmq=-0.01 * step,
+                damping_cmq=np.arange(step % 4, dtype=np.float64),
+            ),
+        )
+        writer.write(
+            topics.PITCH, t, t, cdr(store, topics.TYPES[topics.PITCH], t, step=step, alpha=alpha(step))
+        )
         for at, kind in events:
             if at == step:
-                writer.write(topics.VEHICLE_EVENTS, t, t, cdr(
-                    store, topics.TYPES[topics.VEHICLE_EVENTS], t, step=step, event=kind,
-                    detail=f"event {kind}", sim_time=step * 0.01 + 0.004 + event_time_shift,
-                    sensed_mach=math.nan))
+                writer.write(
+                    topics.VEHICLE_EVENTS,
+                    t,
+                    t,
+                    cdr(
+                        store,
+                        topics.TYPES[topics.VEHICLE_EVENTS],
+                        t,
+                        step=step,
+                        event=kind,
+                        detail=f"event {kind}",
+                        sim_time=step * 0.01 + 0.004 + event_time_shift,
+                        sensed_mach=math.nan,
+                    ),
+                )
         for at, command in commands:
             if at == step:
-                writer.write(topics.DEPLOY_COMMAND, t, t, cdr(
-                    store, topics.TYPES[topics.DEPLOY_COMMAND], t, step=step, command=command,
-                    reason="test", sim_time=step * 0.01))
+                writer.write(
+                    topics.DEPLOY_COMMAND,
+                    t,
+                    t,
+                    cdr(
+                        store,
+                        topics.TYPES[topics.DEPLOY_COMMAND],
+                        t,
+                        step=step,
+                        command=command,
+                        reason="test",
+                        sim_time=step * 0.01,
+                    ),
+                )
         if flush_every and step % flush_every == 0:
             writer.flush()
     counts = writer.counts
@@ -110,14 +152,17 @@ def sha256(path):
 
 # --- schema text, stamps ------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("type_name", sorted(set(topics.TYPES.values())))
 def test_schema_is_the_msg_text_plus_each_dependency_and_matches_the_type_hash(type_name):
     definition = bag.message_definition(type_name)
     blocks = definition.split(DELIMITER)
     share = bag._interface_file(type_name, ".msg")
     assert blocks[0] == share.read_text()
-    assert blocks[1:] == ["MSG: builtin_interfaces/Time\n"
-                          + bag._interface_file("builtin_interfaces/msg/Time", ".msg").read_text()]
+    assert blocks[1:] == [
+        "MSG: builtin_interfaces/Time\n"
+        + bag._interface_file("builtin_interfaces/msg/Time", ".msg").read_text()
+    ]
     # the full text determines the RIHS01 hash that rosidl generated for the type
     typestore = get_typestore(Stores.EMPTY)
     typestore.register(get_types_from_msg(definition, type_name))
@@ -128,12 +173,16 @@ def test_schema_is_the_msg_text_plus_each_dependency_and_matches_the_type_hash(t
 @pytest.mark.parametrize("little_endian", [True, False])
 def test_stamp_is_read_from_the_cdr_bytes(store, little_endian):
     time = make(store, "builtin_interfaces/msg/Time", sec=12, nanosec=345)
-    data = store.serialize_cdr(make(store, "siad_msgs/msg/PitchState", stamp=time, step=7),
-                               "siad_msgs/msg/PitchState", little_endian=little_endian)
+    data = store.serialize_cdr(
+        make(store, "siad_msgs/msg/PitchState", stamp=time, step=7),
+        "siad_msgs/msg/PitchState",
+        little_endian=little_endian,
+    )
     assert bag.stamp_ns(bytes(data)) == 12_000_000_345
 
 
 # --- layout and other readers ----------------------------------------------------------------------
+
 
 def test_written_bag_has_the_rosbag2_layout(tmp_path, store):
     folder = tmp_path / "run"
@@ -149,14 +198,14 @@ def test_written_bag_has_the_rosbag2_layout(tmp_path, store):
     for name, entry in listed.items():
         assert entry["topic_metadata"]["type"] == topics.TYPES[name]
         assert entry["topic_metadata"]["serialization_format"] == "cdr"
-        assert entry["topic_metadata"]["type_description_hash"] == \
-            bag.type_description_hash(topics.TYPES[name])
+        assert entry["topic_metadata"]["type_description_hash"] == bag.type_description_hash(
+            topics.TYPES[name]
+        )
     with open(folder / "run_0.mcap", "rb") as stream:
         reader = make_reader(stream)
         assert reader.get_header().profile == "ros2"
         summary = reader.get_summary()
-        assert sorted(s.name for s in summary.schemas.values()) == sorted(
-            {topics.TYPES[t] for t in counts})
+        assert sorted(s.name for s in summary.schemas.values()) == sorted({topics.TYPES[t] for t in counts})
         for schema in summary.schemas.values():
             assert schema.encoding == "ros2msg"
             assert schema.data.decode() == bag.message_definition(schema.name)
@@ -215,6 +264,7 @@ def test_bag_info_lists_topics_and_counts(tmp_path, store):
 
 # --- bad input -----------------------------------------------------------------------------------
 
+
 def _foreign_bag(path):
     from rosbags.rosbag2 import StoragePlugin, Writer
 
@@ -223,8 +273,9 @@ def _foreign_bag(path):
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         connection = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=typestore)
         for i in range(10):
-            writer.write(connection, i, bytes(typestore.serialize_cdr(string(data=f"hi {i}"),
-                                                                      "std_msgs/msg/String")))
+            writer.write(
+                connection, i, bytes(typestore.serialize_cdr(string(data=f"hi {i}"), "std_msgs/msg/String"))
+            )
     return path
 
 
@@ -266,16 +317,25 @@ def good_bag(tmp_path_factory, store):
     return folder
 
 
-BAD_INPUTS = ["missing path", "not a bag", "not an mcap", "truncated mcap", "metadata missing",
-              "another project"]
+BAD_INPUTS = [
+    "missing path",
+    "not a bag",
+    "not an mcap",
+    "truncated mcap",
+    "metadata missing",
+    "another project",
+]
 
 
 @pytest.mark.parametrize("command", ["bag info", "play", "compare"])
 @pytest.mark.parametrize("kind", BAD_INPUTS)
 def test_bad_input_exits_2_with_one_line(tmp_path, store, good_bag, command, kind):
     bad = _bad_input(kind, tmp_path, store)
-    argv = {"bag info": ["bag", "info", bad], "play": ["play", bad, "--wait", "0"],
-            "compare": ["compare", good_bag, bad]}[command]
+    argv = {
+        "bag info": ["bag", "info", bad],
+        "play": ["play", bad, "--wait", "0"],
+        "compare": ["compare", good_bag, bad],
+    }[command]
     result = run_cli(*argv)
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
@@ -308,6 +368,7 @@ def test_repair_of_a_truncated_foreign_bag_exits_2_and_changes_nothing(tmp_path)
 
 # --- repair ------------------------------------------------------------------------------------------
 
+
 def _killed_copy(tmp_path, store, cut):
     """A recording as a killed recorder leaves it, plus the messages flushed before the kill.
 
@@ -323,8 +384,9 @@ def _killed_copy(tmp_path, store, cut):
     for step in range(1, 131):
         t = step * STEP_NS
         writer.write(topics.CLOCK, t, t, cdr(store, topics.TYPES[topics.CLOCK], t))
-        writer.write(topics.PITCH, t, t, cdr(store, topics.TYPES[topics.PITCH], t, step=step,
-                                             alpha=alpha_of(step)))
+        writer.write(
+            topics.PITCH, t, t, cdr(store, topics.TYPES[topics.PITCH], t, step=step, alpha=alpha_of(step))
+        )
         if step in (60, 100):
             writer.flush()
             sizes[step] = writer.bytes_written
@@ -387,11 +449,13 @@ def test_repair_rebuilds_inconsistent_metadata_and_keeps_the_old_one(tmp_path, s
     assert result.returncode == 2 and "counts" in result.stderr
     run_cli("bag", "repair", folder, check=True)
     assert (folder / "metadata.yaml.orig").read_text() == stale
-    assert {t: i.message_count for t, i in bag.open_bag(folder).topics.items()} == \
-        {t: n for t, n in counts.items() if n}
+    assert {t: i.message_count for t, i in bag.open_bag(folder).topics.items()} == {
+        t: n for t, n in counts.items() if n
+    }
 
 
 # --- compare -----------------------------------------------------------------------------------------
+
 
 def _compare(a, b):
     result = run_cli("compare", a, b, "--json")
@@ -409,15 +473,14 @@ def test_compare_identical_runs_is_equal(tmp_path, store):
     assert report["alpha"]["max_abs_diff_rad"] == 0.0
     assert report["alpha"]["common"] == 200
     assert report["events"]["count_a"] == report["events"]["count_b"] == 3
-    assert report["tolerance"] == {"alpha_rad": ALPHA_TOLERANCE_RAD,
-                                   "event_time_s": EVENT_TIME_TOLERANCE_S}
+    assert report["tolerance"] == {"alpha_rad": ALPHA_TOLERANCE_RAD, "event_time_s": EVENT_TIME_TOLERANCE_S}
     text = run_cli("compare", tmp_path / "a", tmp_path / "b", check=True).stdout
     assert "equal within tolerance" in text
 
 
-@pytest.mark.parametrize("offset, equal", [(0.5 * ALPHA_TOLERANCE_RAD, True),
-                                           (3 * ALPHA_TOLERANCE_RAD, False),
-                                           (1e-3, False)])
+@pytest.mark.parametrize(
+    "offset, equal", [(0.5 * ALPHA_TOLERANCE_RAD, True), (3 * ALPHA_TOLERANCE_RAD, False), (1e-3, False)]
+)
 def test_compare_reports_the_largest_alpha_difference(tmp_path, store, offset, equal):
     write_run(tmp_path / "a", store)
     write_run(tmp_path / "b", store, alpha=lambda k: alpha_of(k) + (offset if k == 77 else 0.0))
@@ -436,13 +499,16 @@ def test_compare_finds_missing_steps(tmp_path, store):
     assert report["alpha"]["only_a"] == 10 and report["alpha"]["only_b"] == 0
 
 
-@pytest.mark.parametrize("change, what, count", [
-    ({"event_time_shift": 1e-6}, "time differs", 2),
-    ({"events": ((50, 1),)}, "only in A", 1),
-    ({"events": ((50, 1), (121, 2))}, "step", 1),
-    ({"events": ((50, 1), (120, 3))}, "kind", 1),
-    ({"commands": ((40, 2),)}, "kind", 1),
-])
+@pytest.mark.parametrize(
+    "change, what, count",
+    [
+        ({"event_time_shift": 1e-6}, "time differs", 2),
+        ({"events": ((50, 1),)}, "only in A", 1),
+        ({"events": ((50, 1), (121, 2))}, "step", 1),
+        ({"events": ((50, 1), (120, 3))}, "kind", 1),
+        ({"commands": ((40, 2),)}, "kind", 1),
+    ],
+)
 def test_compare_reports_event_differences(tmp_path, store, change, what, count):
     write_run(tmp_path / "a", store)
     write_run(tmp_path / "b", store, **change)

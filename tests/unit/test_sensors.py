@@ -8,8 +8,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from siad_sim_nodes.core.sensors import AirDataSensor, ChannelConfig, FaultWindow, SensorConfig
 from siad_sim_nodes.errors import ConfigurationError
-from siad_sim_nodes.core.sensors import (AirDataSensor, ChannelConfig, FaultWindow, SensorConfig)
 
 DT = 0.01
 DEG = math.pi / 180.0
@@ -69,8 +69,9 @@ def test_channels_keep_their_own_rates():
 
 
 def test_bias_and_scale_factor_are_exact_without_noise():
-    config = SensorConfig(ideal(bias=0.02, scale_factor_error=0.01),
-                          ideal(bias=0.5, scale_factor_error=-0.02))
+    config = SensorConfig(
+        ideal(bias=0.02, scale_factor_error=0.01), ideal(bias=0.5, scale_factor_error=-0.02)
+    )
     for k, s in enumerate(run(config, 30)):
         mach, alpha = truth(k)
         assert s.mach == pytest.approx(1.01 * mach + 0.02, abs=1e-12)
@@ -105,7 +106,7 @@ def test_gauss_markov_noise_is_time_correlated_with_its_tau():
     lag1 = np.corrcoef(errors[:-1], errors[1:])[0, 1]
     assert lag1 == pytest.approx(phi, abs=0.01)
     lag50 = np.corrcoef(errors[:-50], errors[50:])[0, 1]
-    assert lag50 == pytest.approx(phi ** 50, abs=0.1)
+    assert lag50 == pytest.approx(phi**50, abs=0.1)
 
 
 def test_seeded_and_reproducible():
@@ -175,26 +176,32 @@ def test_sample_must_be_called_every_step_in_order():
         sensor.sample(2, 0.02, 5.0, 0.0)
 
 
-@pytest.mark.parametrize("config, key", [
-    (lambda: SensorConfig(mach=ChannelConfig(rate_hz=30.0)), "sensors.mach.rate_hz"),
-    (lambda: SensorConfig(alpha=ChannelConfig(rate_hz=200.0)), "sensors.alpha.rate_hz"),
-    (lambda: SensorConfig(mach=ChannelConfig(latency_s=0.015)), "sensors.mach.latency_s"),
-    (lambda: SensorConfig(alpha=ChannelConfig(white_sigma=-0.1)), "sensors.alpha.white_sigma"),
-    (lambda: SensorConfig(mach=ChannelConfig(gm_tau_s=0.0)), "sensors.mach.gm_tau_s"),
-    (lambda: SensorConfig(faults=(FaultWindow("stuck", "mach", 1.0),)), "sensors.faults[0].kind"),
-    (lambda: SensorConfig(faults=(FaultWindow("dropout", "mach", 2.0, 1.0),)), "sensors.faults[0].end_s"),
-    (lambda: SensorConfig(faults=(FaultWindow("dropout", "gps", 1.0),)), "sensors.faults[0].channel"),
-    (lambda: SensorConfig(seed=-1), "seed"),
-])
+@pytest.mark.parametrize(
+    "config, key",
+    [
+        (lambda: SensorConfig(mach=ChannelConfig(rate_hz=30.0)), "sensors.mach.rate_hz"),
+        (lambda: SensorConfig(alpha=ChannelConfig(rate_hz=200.0)), "sensors.alpha.rate_hz"),
+        (lambda: SensorConfig(mach=ChannelConfig(latency_s=0.015)), "sensors.mach.latency_s"),
+        (lambda: SensorConfig(alpha=ChannelConfig(white_sigma=-0.1)), "sensors.alpha.white_sigma"),
+        (lambda: SensorConfig(mach=ChannelConfig(gm_tau_s=0.0)), "sensors.mach.gm_tau_s"),
+        (lambda: SensorConfig(faults=(FaultWindow("stuck", "mach", 1.0),)), "sensors.faults[0].kind"),
+        (lambda: SensorConfig(faults=(FaultWindow("dropout", "mach", 2.0, 1.0),)), "sensors.faults[0].end_s"),
+        (lambda: SensorConfig(faults=(FaultWindow("dropout", "gps", 1.0),)), "sensors.faults[0].channel"),
+        (lambda: SensorConfig(seed=-1), "seed"),
+    ],
+)
 def test_invalid_configuration_names_the_key(config, key):
     with pytest.raises(ConfigurationError, match=key.replace("[", r"\[").replace("]", r"\]")):
         config()
 
 
 def test_parameters_round_trip():
-    config = SensorConfig(ChannelConfig(white_sigma=0.01, bias=0.002), ChannelConfig(rate_hz=20.0),
-                          (FaultWindow("frozen", "alpha", 3.0), FaultWindow("bias_step", "mach", 1.0, 2.0, 0.1)),
-                          seed=99)
+    config = SensorConfig(
+        ChannelConfig(white_sigma=0.01, bias=0.002),
+        ChannelConfig(rate_hz=20.0),
+        (FaultWindow("frozen", "alpha", 3.0), FaultWindow("bias_step", "mach", 1.0, 2.0, 0.1)),
+        seed=99,
+    )
     assert SensorConfig.from_parameters(config.to_parameters()) == config
     with pytest.raises(ConfigurationError, match="mach.noise"):
         SensorConfig.from_parameters({"mach.noise": 1.0})

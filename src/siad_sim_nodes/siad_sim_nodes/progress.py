@@ -33,8 +33,10 @@ class ProgressBar:
         rate = ran / elapsed if elapsed > 0 else 0.0
         eta = f"{(total - done) / rate:.0f} s" if rate > 0 else "?"
         filled = int(self.width * fraction)
-        text = (f"{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} "
-                f"{self.unit}, {rate:.2f} {self.unit}/s, eta {eta}")
+        text = (
+            f"{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} "
+            f"{self.unit}, {rate:.2f} {self.unit}/s, eta {eta}"
+        )
         if self.tty:
             self.stream.write("\r" + text + ("\n" if done >= total else ""))
         else:

@@ -31,8 +31,7 @@ def random_cases(count: int, seed: int = 20240611, base: CaseConfig | None = Non
         name = names[int(rng.integers(len(names)))]
         low, high = RANDOM_RANGES[name]
         value = float(rng.uniform(low, high))
-        cases.append(replace(base, siad=siad,
-                             damping=DampingParameterization(**{name: value})))
+        cases.append(replace(base, siad=siad, damping=DampingParameterization(**{name: value})))
     return cases
 
 
@@ -45,16 +44,15 @@ PARAMETERS = {
 }
 
 
-def damping_for(parameter: str, value: float,
-                base: DampingParameterization | None = None) -> DampingParameterization:
+def damping_for(
+    parameter: str, value: float, base: DampingParameterization | None = None
+) -> DampingParameterization:
     """The parameterization with one of the four parameters set to value."""
     if parameter not in PARAMETERS:
-        raise ConfigurationError(
-            f"sweep parameter {parameter!r}: accepted are {', '.join(PARAMETERS)}")
+        raise ConfigurationError(f"sweep parameter {parameter!r}: accepted are {', '.join(PARAMETERS)}")
     field, (low, high), _ = PARAMETERS[parameter]
     if not (math.isfinite(value) and low <= value <= high):
-        raise ConfigurationError(
-            f"{parameter} value {value!r}: accepted is a number in [{low}, {high}]")
+        raise ConfigurationError(f"{parameter} value {value!r}: accepted is a number in [{low}, {high}]")
     return replace(base or DampingParameterization(), **{field: value})
 
 
@@ -63,5 +61,8 @@ def sweep_cases(parameter: str, values, siads, base: CaseConfig | None = None):
     base = base or CaseConfig()
     if not values:
         raise ConfigurationError(f"sweep {parameter}: no values given; accepted is a list of numbers")
-    return [(siad, value, replace(base, siad=siad, damping=damping_for(parameter, value, base.damping)))
-            for siad in siads for value in values]
+    return [
+        (siad, value, replace(base, siad=siad, damping=damping_for(parameter, value, base.damping)))
+        for siad in siads
+        for value in values
+    ]

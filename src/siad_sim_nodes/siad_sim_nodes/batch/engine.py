@@ -60,9 +60,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.damping import PitchDampingModel
-from ..errors import ConfigurationError, IntegrationError
 from ..core.metrics import value_at
 from ..core.simulation import CaseConfig
+from ..errors import ConfigurationError, IntegrationError
 from .trajectory import group_key, integrate_group
 
 DEG = math.pi / 180.0
@@ -114,35 +114,72 @@ class BatchResult:
 # intervals from the step start), A (lower triangle, per node interval), b.
 SCHEMES = {
     # classical RK4 over two node intervals: stages at k, k+1, k+1, k+2
-    "rk4x2": (2, (0, 1, 1, 2), ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
-              (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
+    "rk4x2": (2, (0, 1, 1, 2), ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
     # classical RK4 over four node intervals: stages at k, k+2, k+2, k+4
-    "rk4x4": (4, (0, 2, 2, 4), ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
-              (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
+    "rk4x4": (4, (0, 2, 2, 4), ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
     # Kutta's 3/8-rule RK4 over three node intervals: stages at k, k+1, k+2, k+3
-    "rk38x3": (3, (0, 1, 2, 3), ((), (1 / 3,), (-1 / 3, 1.0), (1.0, -1.0, 1.0)),
-               (1 / 8, 3 / 8, 3 / 8, 1 / 8)),
+    "rk38x3": (
+        3,
+        (0, 1, 2, 3),
+        ((), (1 / 3,), (-1 / 3, 1.0), (1.0, -1.0, 1.0)),
+        (1 / 8, 3 / 8, 3 / 8, 1 / 8),
+    ),
     # Butcher's 6-stage 5th-order method over four node intervals: stages at k, k+1, k+1,
     # k+2, k+3, k+4
-    "rk5x4": (4, (0, 1, 1, 2, 3, 4),
-              ((), (1 / 4,), (1 / 8, 1 / 8), (0.0, -1 / 2, 1.0), (3 / 16, 0.0, 0.0, 9 / 16),
-               (-3 / 7, 2 / 7, 12 / 7, -12 / 7, 8 / 7)),
-              (7 / 90, 0.0, 32 / 90, 12 / 90, 32 / 90, 7 / 90)),
+    "rk5x4": (
+        4,
+        (0, 1, 1, 2, 3, 4),
+        (
+            (),
+            (1 / 4,),
+            (1 / 8, 1 / 8),
+            (0.0, -1 / 2, 1.0),
+            (3 / 16, 0.0, 0.0, 9 / 16),
+            (-3 / 7, 2 / 7, 12 / 7, -12 / 7, 8 / 7),
+        ),
+        (7 / 90, 0.0, 32 / 90, 12 / 90, 32 / 90, 7 / 90),
+    ),
     # one node interval per step, stages between nodes interpolated in time (two lookups)
-    "rk4x1": (1, (0, 0.5, 0.5, 1), ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)),
-              (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
-    "rk5x1": (1, (0, 0.25, 0.25, 0.5, 0.75, 1),
-              ((), (1 / 4,), (1 / 8, 1 / 8), (0.0, -1 / 2, 1.0), (3 / 16, 0.0, 0.0, 9 / 16),
-               (-3 / 7, 2 / 7, 12 / 7, -12 / 7, 8 / 7)),
-              (7 / 90, 0.0, 32 / 90, 12 / 90, 32 / 90, 7 / 90)),
-    "rk5x2": (2, (0, 0.5, 0.5, 1, 1.5, 2),
-              ((), (1 / 4,), (1 / 8, 1 / 8), (0.0, -1 / 2, 1.0), (3 / 16, 0.0, 0.0, 9 / 16),
-               (-3 / 7, 2 / 7, 12 / 7, -12 / 7, 8 / 7)),
-              (7 / 90, 0.0, 32 / 90, 12 / 90, 32 / 90, 7 / 90)),
-    "rk5x8": (8, (0, 2, 2, 4, 6, 8),
-              ((), (1 / 4,), (1 / 8, 1 / 8), (0.0, -1 / 2, 1.0), (3 / 16, 0.0, 0.0, 9 / 16),
-               (-3 / 7, 2 / 7, 12 / 7, -12 / 7, 8 / 7)),
-              (7 / 90, 0.0, 32 / 90, 12 / 90, 32 / 90, 7 / 90)),
+    "rk4x1": (1, (0, 0.5, 0.5, 1), ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1 / 6, 1 / 3, 1 / 3, 1 / 6)),
+    "rk5x1": (
+        1,
+        (0, 0.25, 0.25, 0.5, 0.75, 1),
+        (
+            (),
+            (1 / 4,),
+            (1 / 8, 1 / 8),
+            (0.0, -1 / 2, 1.0),
+            (3 / 16, 0.0, 0.0, 9 / 16),
+            (-3 / 7, 2 / 7, 12 / 7, -12 / 7, 8 / 7),
+        ),
+        (7 / 90, 0.0, 32 / 90, 12 / 90, 32 / 90, 7 / 90),
+    ),
+    "rk5x2": (
+        2,
+        (0, 0.5, 0.5, 1, 1.5, 2),
+        (
+            (),
+            (1 / 4,),
+            (1 / 8, 1 / 8),
+            (0.0, -1 / 2, 1.0),
+            (3 / 16, 0.0, 0.0, 9 / 16),
+            (-3 / 7, 2 / 7, 12 / 7, -12 / 7, 8 / 7),
+        ),
+        (7 / 90, 0.0, 32 / 90, 12 / 90, 32 / 90, 7 / 90),
+    ),
+    "rk5x8": (
+        8,
+        (0, 2, 2, 4, 6, 8),
+        (
+            (),
+            (1 / 4,),
+            (1 / 8, 1 / 8),
+            (0.0, -1 / 2, 1.0),
+            (3 / 16, 0.0, 0.0, 9 / 16),
+            (-3 / 7, 2 / 7, 12 / 7, -12 / 7, 8 / 7),
+        ),
+        (7 / 90, 0.0, 32 / 90, 12 / 90, 32 / 90, 7 / 90),
+    ),
 }
 DEFAULT_SCHEME = "rk5"  # Butcher's method, step ~40 ms (4 node intervals at dt = 0.01 s)
 STEP_S = 0.04  # the default scheme's step: 4 intervals of the default dt = 0.01 s
@@ -211,8 +248,13 @@ class _Tables:
         return i, w
 
 
-def run_batch(configs, histories: bool = False, model: PitchDampingModel | None = None,
-              scheme: str = DEFAULT_SCHEME, refine: bool = True) -> list[BatchResult]:
+def run_batch(
+    configs,
+    histories: bool = False,
+    model: PitchDampingModel | None = None,
+    scheme: str = DEFAULT_SCHEME,
+    refine: bool = True,
+) -> list[BatchResult]:
     """Run the cases with the batch engine; results in input order (see the module doc).
 
     histories: also return time, Mach and alpha (deg) at every node of every case,
@@ -234,7 +276,7 @@ def run_batch(configs, histories: bool = False, model: PitchDampingModel | None 
             groups[key] = len(groups)
         group_of.append(groups[key])
     trajectories = [None] * len(groups)
-    for key, g in groups.items():
+    for g in groups.values():
         first = next(c for c, gi in zip(configs, group_of) if gi == g)
         trajectories[g] = integrate_group(first)
     results: list = [None] * len(configs)
@@ -243,9 +285,14 @@ def run_batch(configs, histories: bool = False, model: PitchDampingModel | None 
         # are then a few contiguous runs (refinement depends on the group and the Mach
         # shift; _PitchBatch.run)
         block.sort(key=lambda i: (group_of[i], configs[i].damping.delta_mach, i))
-        solved = _PitchBatch(model, [configs[i] for i in block],
-                             [trajectories[group_of[i]] for i in block],
-                             histories, scheme, refine).run()
+        solved = _PitchBatch(
+            model,
+            [configs[i] for i in block],
+            [trajectories[group_of[i]] for i in block],
+            histories,
+            scheme,
+            refine,
+        ).run()
         for i, result in zip(block, solved):
             results[i] = result
     return results
@@ -260,8 +307,9 @@ def _blocks(configs, group_of):
     blocks, block, tables = [], [], set()
     for i in order:
         new = shift[i] > 0.0 and shift[i] not in tables
-        if block and (len(block) >= MAX_BLOCK or dt[i] != dt[block[0]]
-                      or (new and len(tables) >= MAX_TABLES)):
+        if block and (
+            len(block) >= MAX_BLOCK or dt[i] != dt[block[0]] or (new and len(tables) >= MAX_TABLES)
+        ):
             blocks.append(block)
             block, tables = [], set()
         block.append(i)
@@ -317,7 +365,7 @@ class _State:
         self.tmp = np.empty((2, width))
         self.tmp2 = np.empty((2, width))
 
-    def segment(self, cs: slice) -> "_State":
+    def segment(self, cs: slice) -> _State:
         """The same buffers restricted to the cases cs (views: updates reach this state)."""
         view = _State.__new__(_State)
         view.stages = [b[:, cs] for b in self.stages]
@@ -351,7 +399,7 @@ class _Kernel:
     Every method takes cs, a slice of the block's cases (a contiguous segment), or None
     for all of them."""
 
-    def __init__(self, tables: "_Tables"):
+    def __init__(self, tables: _Tables):
         self.take = tables.quads.take
         self.last = float(tables.last)
 
@@ -377,7 +425,8 @@ class _Kernel:
 
     def _blend(self, rows, r, j, u, cs):
         base_s, w_s, ds_s, dcap_s, base_a, w_a, d_a, f = (
-            x[r] if cs is None else x[r][cs] for x in rows.extra)
+            x[r] if cs is None else x[r][cs] for x in rows.extra
+        )
         qs = self.take(j + base_s, axis=1)
         zs = np.minimum((qs[2:] * w_s + qs[:2]) * ds_s, dcap_s)
         qa = self.take(j + base_a, axis=1)
@@ -401,8 +450,7 @@ class _Kernel:
         else:
             k = int(r)
             w = r - k
-            dc = (1.0 - w) * self.damping_cmq(rows, k, j, u, cs) \
-                + w * self.damping_cmq(rows, k + 1, j, u, cs)
+            dc = (1.0 - w) * self.damping_cmq(rows, k, j, u, cs) + w * self.damping_cmq(rows, k + 1, j, u, cs)
             h0, h1, s0, s1 = rows.heave[k], rows.heave[k + 1], rows.stiff[k], rows.stiff[k + 1]
             if cs is not None:
                 h0, h1, s0, s1 = h0[cs], h1[cs], s0[cs], s1[cs]
@@ -412,7 +460,7 @@ class _Kernel:
         np.multiply(beta, stiff, out=acc)
         np.subtract(dc, acc, out=acc)
 
-    def step(self, rows: _Rows, r0, st: "_State", scheme: _Scheme, cs=None) -> None:
+    def step(self, rows: _Rows, r0, st: _State, scheme: _Scheme, cs=None) -> None:
         """One step of any scheme from node row r0 (state st.y, updated in place)."""
         y, ys, ks, tmp = st.y, st.ys, st.ks, st.tmp
         self.derivative(rows, r0, st.stages[0], cs)
@@ -427,7 +475,7 @@ class _Kernel:
             np.multiply(ks[jj], coef, out=tmp)
             y += tmp
 
-    def butcher_step(self, rows: _Rows, r0: int, st: "_State", sc: _Scheme, cs=None) -> None:
+    def butcher_step(self, rows: _Rows, r0: int, st: _State, sc: _Scheme, cs=None) -> None:
         """Butcher's 5th-order step, stages at nodes r0 + (0, 1, 1, 2, 3, 4) m / 4 (the same
         arithmetic as step(), written out to save numpy calls)."""
         multiply, add, subtract, derivative = np.multiply, np.add, np.subtract, self.derivative
@@ -504,10 +552,16 @@ class _PitchBatch:
         # group node arrays padded with their last value (coefficients beyond a group's
         # end never reach its results)
         # (nodes, groups), so that picking the cases' columns gives contiguous node rows
-        self.pad = {name: np.stack([np.concatenate([getattr(g, name),
-                                                    np.full(width - g.count, getattr(g, name)[-1])])
-                                    for g in self.groups], axis=1)
-                    for name in ("mach", "fraction", "heave", "damping", "stiffness")}
+        self.pad = {
+            name: np.stack(
+                [
+                    np.concatenate([getattr(g, name), np.full(width - g.count, getattr(g, name)[-1])])
+                    for g in self.groups
+                ],
+                axis=1,
+            )
+            for name in ("mach", "fraction", "heave", "damping", "stiffness")
+        }
         # the aeroshell phase's Mach interpolation depends on the group only
         i_a, w_a = self.tables.locate(self.pad["mach"])
         self.pad["base_a"] = i_a * self.tables.cols
@@ -516,8 +570,9 @@ class _PitchBatch:
         self.shift_mach = np.array([p.delta_mach for p in d])
         self.scale = np.array([p.scale for p in d])
         self.cap = np.array([math.inf if p.cmq_max is None else p.cmq_max for p in d])
-        self.table = np.array([self.tables.index[float(p.delta_alpha_deg)] if p.delta_alpha_deg > 0
-                               else 0 for p in d])
+        self.table = np.array(
+            [self.tables.index[float(p.delta_alpha_deg)] if p.delta_alpha_deg > 0 else 0 for p in d]
+        )
         self.threshold = np.array([c.alpha_limit_deg * DEG for c in configs])
         self.alpha0 = np.array([math.radians(c.initial.alpha_deg) for c in configs])
         self.rate0 = np.array([math.radians(c.initial.alpha_dot_deg) for c in configs])
@@ -560,12 +615,13 @@ class _PitchBatch:
         extra = None
         if blend.any():
             extra = [list(x) for x in (base_s, w_s, ds_s, dcap_s, base_a, w_a, dmp, f)]
-        rows = _Rows([list(x) for x in (base, w, ds, dcap, pad["heave"][sl][:, g], stiff)],
-                     blend.tolist(), extra)
+        rows = _Rows(
+            [list(x) for x in (base, w, ds, dcap, pad["heave"][sl][:, g], stiff)], blend.tolist(), extra
+        )
         m = self.m
         steps = (f.shape[0] - 1) // m
         kink = self._kinks(f, mach, cases).reshape(steps, m, -1).any(axis=1)
-        omega2 = np.maximum(stiff[:steps * m + 1], 0.0)
+        omega2 = np.maximum(stiff[: steps * m + 1], 0.0)
         peak = np.maximum(omega2[:-1].reshape(steps, m, -1).max(axis=1), omega2[m::m])
         fast = (np.sqrt(peak) * (m * self.dt) > FAST_Z) & ~kink
         return rows, kink, fast
@@ -647,8 +703,10 @@ class _PitchBatch:
             y = y.copy()
             if not np.all(np.isfinite(y)):
                 bad = active[~np.all(np.isfinite(y), axis=0)][0]
-                raise IntegrationError(f"pitch integration became non-finite (case {int(bad)}) "
-                                       f"near t={(k0 + chunk * m) * dt:.3f} s")
+                raise IntegrationError(
+                    f"pitch integration became non-finite (case {int(bad)}) "
+                    f"near t={(k0 + chunk * m) * dt:.3f} s"
+                )
             ch_a = ch[0] / to_index
             ch_r = ch[1] / to_index
             # crossings inside this chunk, for cases that have not crossed yet
@@ -744,9 +802,23 @@ class _PitchBatch:
                 max_alpha = float(np.max(np.abs(alpha_deg)))
             elif t_cross is None:
                 max_alpha = float(peak[c] / DEG)
-            results.append(BatchResult(config, m_cross, t_cross, float(g.mach[-1]),
-                                       float(g.time[-1]), g.end_reason, g.deploy_time,
-                                       deploy_mach, max_alpha, times, mach, alpha_deg, rate_deg))
+            results.append(
+                BatchResult(
+                    config,
+                    m_cross,
+                    t_cross,
+                    float(g.mach[-1]),
+                    float(g.time[-1]),
+                    g.end_reason,
+                    g.deploy_time,
+                    deploy_mach,
+                    max_alpha,
+                    times,
+                    mach,
+                    alpha_deg,
+                    rate_deg,
+                )
+            )
         return results
 
 
@@ -761,22 +833,26 @@ def _nodes_from_steps(a, r, m, H, count):
     a0, a1, d0, d1 = a[:-1], a[1:], r[:-1] * H, r[1:] * H
     for q in range(1, m):
         x = q / m
-        h00 = 2 * x ** 3 - 3 * x ** 2 + 1
-        h10 = x ** 3 - 2 * x ** 2 + x
-        h01 = -2 * x ** 3 + 3 * x ** 2
-        h11 = x ** 3 - x ** 2
+        h00 = 2 * x**3 - 3 * x**2 + 1
+        h10 = x**3 - 2 * x**2 + x
+        h01 = -2 * x**3 + 3 * x**2
+        h11 = x**3 - x**2
         out_a[q::m] = h00 * a0 + h10 * d0 + h01 * a1 + h11 * d1
-        g00 = 6 * x ** 2 - 6 * x
-        g10 = 3 * x ** 2 - 4 * x + 1
-        g01 = -6 * x ** 2 + 6 * x
-        g11 = 3 * x ** 2 - 2 * x
+        g00 = 6 * x**2 - 6 * x
+        g10 = 3 * x**2 - 4 * x + 1
+        g01 = -6 * x**2 + 6 * x
+        g11 = 3 * x**2 - 2 * x
         out_r[q::m] = (g00 * a0 + g10 * d0 + g01 * a1 + g11 * d1) / H
     return out_a[:count], out_r[:count]
 
 
 def _hermite(a0, a1, d0, d1, x):
-    return ((2 * x ** 3 - 3 * x ** 2 + 1) * a0 + (x ** 3 - 2 * x ** 2 + x) * d0
-            + (-2 * x ** 3 + 3 * x ** 2) * a1 + (x ** 3 - x ** 2) * d1)
+    return (
+        (2 * x**3 - 3 * x**2 + 1) * a0
+        + (x**3 - 2 * x**2 + x) * d0
+        + (-2 * x**3 + 3 * x**2) * a1
+        + (x**3 - x**2) * d1
+    )
 
 
 def _hermite_first_reach(a0, a1, d0, d1, thr):

@@ -38,9 +38,11 @@ def run_chunk(engine: str, items) -> list:
     configs = [c for _, c in items]
     if engine == "batch":
         from .engine import run_batch
+
         summaries = [r.summary() for r in run_batch(configs)]
     elif engine == "reference":
         from ..core import run_case
+
         summaries = [run_case(c).summary() for c in configs]
     else:
         raise ValueError(f"engine {engine!r}: accepted are {', '.join(ENGINES)}")
@@ -67,7 +69,7 @@ def split(items, engine: str, workers: int, size: int | None = None) -> list:
     if size is None:
         size = math.ceil(len(items) / (2 * max(1, workers))) if workers > 1 else len(items)
         size = max(1, min(size, MAX_TASK[engine]))
-    return [items[i:i + size] for i in range(0, len(items), size)]
+    return [items[i : i + size] for i in range(0, len(items), size)]
 
 
 def connect(address: str, timeout: float | None = None):
@@ -78,20 +80,21 @@ def connect(address: str, timeout: float | None = None):
     except ImportError:  # pragma: no cover - pinned in tools/requirements.lock
         raise UsageError("--scheduler needs dask.distributed, which is not installed") from None
     try:
-        return distributed.Client(address, timeout=f"{timeout}s",
-                                  set_as_default=False)
+        return distributed.Client(address, timeout=f"{timeout}s", set_as_default=False)
     except (OSError, ValueError, TypeError) as exc:
         message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise UsageError(f"--scheduler {address}: cannot connect within {timeout:g} s ({message}); "
-                         "accepted is the "
-                         "address of a running dask.distributed scheduler, e.g. "
-                         "tcp://HOST:8786") from None
+        raise UsageError(
+            f"--scheduler {address}: cannot connect within {timeout:g} s ({message}); "
+            "accepted is the "
+            "address of a running dask.distributed scheduler, e.g. "
+            "tcp://HOST:8786"
+        ) from None
 
 
 def cluster_workers(client) -> int:
     try:
         return max(1, sum(client.nthreads().values()))
-    except Exception:  # noqa: BLE001 - only a sizing hint
+    except Exception:  # only a sizing hint
         return 1
 
 
@@ -112,6 +115,7 @@ def run_tasks(tasks, engine: str, jobs: int = 1, scheduler: str | None = None, c
 
 def _run_pool(tasks, engine, jobs):
     from concurrent.futures import ProcessPoolExecutor, as_completed
+
     pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)))
     try:
         futures = [pool.submit(run_chunk, engine, task) for task in tasks]
@@ -129,7 +133,9 @@ def _run_dask(tasks, engine, scheduler, client):
     futures = []
     try:
         import distributed
+
         from ..errors import SiadSimError
+
         futures = [client.submit(run_chunk, engine, task, pure=False) for task in tasks]
         try:
             for future in distributed.as_completed(futures, loop=client.loop):
@@ -137,17 +143,19 @@ def _run_dask(tasks, engine, scheduler, client):
         except SiadSimError:
             raise
         except (OSError, distributed.client.FutureCancelledError, TimeoutError) as exc:
-            raise UsageError(f"--scheduler {address}: lost the cluster during the run "
-                             f"({type(exc).__name__}: {exc}); the finished rows stay on disk, "
-                             "re-run to compute the rest") from None
+            raise UsageError(
+                f"--scheduler {address}: lost the cluster during the run "
+                f"({type(exc).__name__}: {exc}); the finished rows stay on disk, "
+                "re-run to compute the rest"
+            ) from None
     finally:
         if futures:
             try:
                 client.cancel(futures)
-            except Exception:  # noqa: BLE001 - best effort on the way out
+            except Exception:  # best effort on the way out
                 pass
         if own:
             try:
                 client.close(timeout=CONNECT_TIMEOUT_S)
-            except Exception:  # noqa: BLE001
+            except Exception:
                 pass

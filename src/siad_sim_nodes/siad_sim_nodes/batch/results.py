@@ -46,8 +46,7 @@ class ResultFile:
     "float?" (nullable). `key` is the name of the case-key column.
     """
 
-    def __init__(self, path: str, columns, kinds: dict, key: str = "case_key",
-                 option: str = "--out"):
+    def __init__(self, path: str, columns, kinds: dict, key: str = "case_key", option: str = "--out"):
         self.path = str(path)
         self.columns = list(columns)
         self.kinds = dict(kinds)
@@ -78,22 +77,25 @@ class ResultFile:
             with open(path, newline="") as handle:
                 text = handle.read()
         except IsADirectoryError:
-            raise UsageError(f"{self.option} {self.path}: is a directory; accepted is a file path "
-                             "(.csv or .parquet)") from None
+            raise UsageError(
+                f"{self.option} {self.path}: is a directory; accepted is a file path (.csv or .parquet)"
+            ) from None
         except (OSError, UnicodeDecodeError) as exc:
             self._fail(f"cannot be read back to resume ({getattr(exc, 'strerror', None) or exc})")
         if not text:
             return {}
         if not text.endswith("\n"):  # a line cut short by an interrupted write
-            text = text[:text.rfind("\n") + 1]
+            text = text[: text.rfind("\n") + 1]
         reader = csv.reader(io.StringIO(text))
         header = next(reader, None)
         if header is None:
             return {}
         if header != self.columns:
-            self._fail(f"exists and is not a result file of this command (columns "
-                       f"{','.join(header[:8])}{'...' if len(header) > 8 else ''}; expected "
-                       f"{','.join(self.columns)})")
+            self._fail(
+                f"exists and is not a result file of this command (columns "
+                f"{','.join(header[:8])}{'...' if len(header) > 8 else ''}; expected "
+                f"{','.join(self.columns)})"
+            )
         rows = {}
         for cells in reader:
             if len(cells) != len(self.columns):
@@ -115,13 +117,16 @@ class ResultFile:
 
     def _read_parquet(self) -> dict:
         import pyarrow.parquet as pq
+
         try:
             table = pq.read_table(self.path)
-        except Exception as exc:  # noqa: BLE001 - any unreadable file is the user's to resolve
+        except Exception as exc:  # any unreadable file is the user's to resolve
             self._fail(f"exists and cannot be read as Parquet ({exc})")
         if table.column_names != self.columns:
-            self._fail(f"exists and is not a result file of this command (columns "
-                       f"{','.join(table.column_names[:8])})")
+            self._fail(
+                f"exists and is not a result file of this command (columns "
+                f"{','.join(table.column_names[:8])})"
+            )
         rows = {}
         for row in table.to_pylist():
             rows[row[self.key]] = row
@@ -155,8 +160,10 @@ class ResultFile:
                 self._check_writable(directory)
         except OSError as exc:
             self.close()
-            raise UsageError(f"{self.option} {self.path}: cannot write ({exc.strerror or exc}); "
-                             "accepted is a writable file path") from None
+            raise UsageError(
+                f"{self.option} {self.path}: cannot write ({exc.strerror or exc}); "
+                "accepted is a writable file path"
+            ) from None
 
     @staticmethod
     def _check_writable(directory):
@@ -172,8 +179,10 @@ class ResultFile:
                 self.appended += 1
             self._handle.flush()
         except OSError as exc:
-            raise UsageError(f"{self.option} {self.path}: cannot write ({exc.strerror or exc}); "
-                             "the rows written so far stay on disk") from None
+            raise UsageError(
+                f"{self.option} {self.path}: cannot write ({exc.strerror or exc}); "
+                "the rows written so far stay on disk"
+            ) from None
 
     @staticmethod
     def _cell(value):
@@ -198,8 +207,10 @@ class ResultFile:
         except OSError as exc:
             if os.path.exists(tmp):
                 os.remove(tmp)
-            raise UsageError(f"{self.option} {self.path}: cannot write ({exc.strerror or exc}); "
-                             f"the finished rows stay in {self.journal}") from None
+            raise UsageError(
+                f"{self.option} {self.path}: cannot write ({exc.strerror or exc}); "
+                f"the finished rows stay in {self.journal}"
+            ) from None
 
     def _write_csv(self, path, rows) -> None:
         with open(path, "w", newline="") as handle:
@@ -211,9 +222,11 @@ class ResultFile:
     def _write_parquet(self, path, rows) -> None:
         import pyarrow as pa
         import pyarrow.parquet as pq
+
         types = {"str": pa.string(), "float": pa.float64(), "float?": pa.float64()}
-        schema = pa.schema([pa.field(c, types[self.kinds[c]], nullable=self.kinds[c] != "float")
-                            for c in self.columns])
+        schema = pa.schema(
+            [pa.field(c, types[self.kinds[c]], nullable=self.kinds[c] != "float") for c in self.columns]
+        )
         data = {c: [row[c] for row in rows] for c in self.columns}
         pq.write_table(pa.table(data, schema=schema), path)
 

@@ -10,10 +10,26 @@ from .cases import sweep_cases
 from .executor import auto_jobs, cluster_workers, connect, run_tasks, split
 from .results import ResultFile, case_key
 
-COLUMNS = ["parameter", "value", "siad", "mach_alpha_10", "time_alpha_10_s", "mach_final",
-           "engine", "case_key"]
-KINDS = {"parameter": "str", "value": "float", "siad": "str", "mach_alpha_10": "float?",
-         "time_alpha_10_s": "float?", "mach_final": "float", "engine": "str", "case_key": "str"}
+COLUMNS = [
+    "parameter",
+    "value",
+    "siad",
+    "mach_alpha_10",
+    "time_alpha_10_s",
+    "mach_final",
+    "engine",
+    "case_key",
+]
+KINDS = {
+    "parameter": "str",
+    "value": "float",
+    "siad": "str",
+    "mach_alpha_10": "float?",
+    "time_alpha_10_s": "float?",
+    "mach_final": "float",
+    "engine": "str",
+    "case_key": "str",
+}
 
 
 @dataclass
@@ -27,9 +43,19 @@ class SweepRun:
     wall_time_s: float
 
 
-def run_sweep(parameter: str, values, siads, engine: str = "batch", out: str | None = None,
-              jobs: int = 0, scheduler: str | None = None, task_size: int | None = None,
-              progress=None, base=None, connect_timeout: float | None = None) -> SweepRun:
+def run_sweep(
+    parameter: str,
+    values,
+    siads,
+    engine: str = "batch",
+    out: str | None = None,
+    jobs: int = 0,
+    scheduler: str | None = None,
+    task_size: int | None = None,
+    progress=None,
+    base=None,
+    connect_timeout: float | None = None,
+) -> SweepRun:
     """Run (or resume) a sweep; see batch/results.py for the output file.
 
     jobs: local worker processes (0: automatic, 1: in this process); ignored with a scheduler.
@@ -38,11 +64,14 @@ def run_sweep(parameter: str, values, siads, engine: str = "batch", out: str | N
     started = time.perf_counter()
     cases = sweep_cases(parameter, values, siads, base)
     if not cases:
-        raise UsageError(f"sweep {parameter}: the grid has no cases; accepted is at least one "
-                         "value and one SIAD")
+        raise UsageError(
+            f"sweep {parameter}: the grid has no cases; accepted is at least one value and one SIAD"
+        )
     labels = [(siad, float(value)) for siad, value, _ in cases]
-    keys = [case_key(config, engine, {"parameter": parameter, "value": value})
-            for (_, value), (_, _, config) in zip(labels, cases)]
+    keys = [
+        case_key(config, engine, {"parameter": parameter, "value": value})
+        for (_, value), (_, _, config) in zip(labels, cases)
+    ]
     store = ResultFile(out, COLUMNS, KINDS) if out else None
     done: dict = {}
     if store is not None:
@@ -50,10 +79,12 @@ def run_sweep(parameter: str, values, siads, engine: str = "batch", out: str | N
         foreign = [k for k in on_disk if k not in set(keys)]
         if foreign:
             engines = sorted({on_disk[k]["engine"] for k in foreign})
-            raise UsageError(f"--out {out}: holds {len(foreign)} result(s) of another sweep "
-                             f"(engine {', '.join(engines)}, or other parameters, values or "
-                             "SIADs); accepted is the output of this same sweep (to resume it), "
-                             "a new file, or remove it")
+            raise UsageError(
+                f"--out {out}: holds {len(foreign)} result(s) of another sweep "
+                f"(engine {', '.join(engines)}, or other parameters, values or "
+                "SIADs); accepted is the output of this same sweep (to resume it), "
+                "a new file, or remove it"
+            )
         done.update(on_disk)
         store.open()
     resumed = len({k for k in keys if k in done})
@@ -81,11 +112,18 @@ def run_sweep(parameter: str, values, siads, engine: str = "batch", out: str | N
             rows = []
             for key, summary in task_rows:
                 (siad, value), _ = label_of[key]
-                rows.append({"parameter": parameter, "value": value, "siad": summary["siad"],
-                             "mach_alpha_10": summary["mach_alpha_10"],
-                             "time_alpha_10_s": summary["time_alpha_10_s"],
-                             "mach_final": summary["mach_final"], "engine": engine,
-                             "case_key": key})
+                rows.append(
+                    {
+                        "parameter": parameter,
+                        "value": value,
+                        "siad": summary["siad"],
+                        "mach_alpha_10": summary["mach_alpha_10"],
+                        "time_alpha_10_s": summary["time_alpha_10_s"],
+                        "mach_final": summary["mach_final"],
+                        "engine": engine,
+                        "case_key": key,
+                    }
+                )
             if store is not None:
                 store.append(rows)
             for row in rows:
@@ -102,15 +140,14 @@ def run_sweep(parameter: str, values, siads, engine: str = "batch", out: str | N
         if client is not None:
             try:
                 client.close()
-            except Exception:  # noqa: BLE001
+            except Exception:
                 pass
         if store is not None:
             store.close()
     ordered = [done[k] for k in keys]
     if store is not None:
         store.finalize(ordered)
-    return SweepRun(ordered, computed, resumed, engine, workers, where,
-                    time.perf_counter() - started)
+    return SweepRun(ordered, computed, resumed, engine, workers, where, time.perf_counter() - started)
 
 
 def to_points(rows) -> list[dict]:

@@ -25,19 +25,31 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.atmosphere import GAMMA, GAS_CONSTANT, GlennMarsAtmosphere, make_atmosphere
-from ..errors import ConfigurationError, IntegrationError
 from ..core.planet import MARS
 from ..core.simulation import CaseConfig, build_vehicle
 from ..core.vehicle import Vehicle
+from ..errors import ConfigurationError, IntegrationError
 
 
 def group_key(config: CaseConfig) -> tuple:
     """What the trajectory depends on: everything but damping and the initial attitude."""
     init = config.initial
-    return (config.siad, init.mach, init.altitude, init.flight_path_angle_deg, config.dt,
-            config.deploy_mach, config.deploy_check_every, config.inflation_duration,
-            config.end.mach_floor, config.end.min_altitude, config.end.max_time,
-            config.atmosphere, config.atmosphere_table, config.density_scale)
+    return (
+        config.siad,
+        init.mach,
+        init.altitude,
+        init.flight_path_angle_deg,
+        config.dt,
+        config.deploy_mach,
+        config.deploy_check_every,
+        config.inflation_duration,
+        config.end.mach_floor,
+        config.end.min_altitude,
+        config.end.max_time,
+        config.atmosphere,
+        config.atmosphere_table,
+        config.density_scale,
+    )
 
 
 @dataclass
@@ -161,8 +173,7 @@ def integrate_flight(config: CaseConfig) -> GroupTrajectory:
         if t >= time_limit:
             reason = "time_limit"
             break
-        if deploy_time is None and siad is not None and step % check_every == 0 \
-                and mach <= deploy_mach:
+        if deploy_time is None and siad is not None and step % check_every == 0 and mach <= deploy_mach:
             deploy_time = t
         if mach <= shell_x[0]:
             cd = shell_y[0]
@@ -173,8 +184,9 @@ def integrate_flight(config: CaseConfig) -> GroupTrajectory:
                 si -= 1
             while si < shell_last and shell_x[si + 1] <= mach:
                 si += 1
-            cd = (shell_y[si + 1] - shell_y[si]) / (shell_x[si + 1] - shell_x[si]) \
-                * (mach - shell_x[si]) + shell_y[si]
+            cd = (shell_y[si + 1] - shell_y[si]) / (shell_x[si + 1] - shell_x[si]) * (
+                mach - shell_x[si]
+            ) + shell_y[si]
         diameter, mass = shell_diameter, shell_mass
         if siad is not None and fraction > 0.0:
             f = min(fraction, 1.0)
@@ -187,8 +199,9 @@ def integrate_flight(config: CaseConfig) -> GroupTrajectory:
                     ti -= 1
                 while ti < siad_last and siad_x[ti + 1] <= mach:
                     ti += 1
-                s_cd = (siad_y[ti + 1] - siad_y[ti]) / (siad_x[ti + 1] - siad_x[ti]) \
-                    * (mach - siad_x[ti]) + siad_y[ti]
+                s_cd = (siad_y[ti + 1] - siad_y[ti]) / (siad_x[ti + 1] - siad_x[ti]) * (
+                    mach - siad_x[ti]
+                ) + siad_y[ti]
             cd += f * (s_cd - cd)
             diameter += f * (s_diameter - diameter)
             mass += f * d_mass
@@ -202,15 +215,25 @@ def integrate_flight(config: CaseConfig) -> GroupTrajectory:
         t = t0 + step * dt
         if not (math.isfinite(v) and math.isfinite(gamma) and math.isfinite(h)) or v <= 0.0:
             raise IntegrationError(
-                f"trajectory became invalid at t={t:.3f} s (V={v!r} m/s); "
-                "check dt and the initial state")
+                f"trajectory became invalid at t={t:.3f} s (V={v!r} m/s); check dt and the initial state"
+            )
     mach = np.array(machs)
     fraction = np.array(fracs)
     density, velocity = np.array(rhos), np.array(vels)
     heave, damping, stiffness = _pitch_coefficients(vehicle, mach, fraction, density, velocity)
-    return GroupTrajectory(config, vehicle, np.array(times), mach, np.clip(fraction, 0.0, 1.0)
-                           if siad is not None else np.zeros_like(mach),
-                           heave, damping, stiffness, deploy_time, reason, dt)
+    return GroupTrajectory(
+        config,
+        vehicle,
+        np.array(times),
+        mach,
+        np.clip(fraction, 0.0, 1.0) if siad is not None else np.zeros_like(mach),
+        heave,
+        damping,
+        stiffness,
+        deploy_time,
+        reason,
+        dt,
+    )
 
 
 def _pitch_coefficients(vehicle: Vehicle, mach, fraction, density, velocity):
@@ -234,7 +257,7 @@ def _pitch_coefficients(vehicle: Vehicle, mach, fraction, density, velocity):
             diameter[active] += fa * (vehicle.siad.diameter - shell.diameter)
             mass[active] += fa * (vehicle.siad.inflated.mass - vehicle.siad.stowed.mass)
             iyy[active] += fa * (vehicle.siad.inflated.iyy - vehicle.siad.stowed.iyy)
-    s = np.pi * diameter ** 2 / 4.0
+    s = np.pi * diameter**2 / 4.0
     d = diameter
     k = density * velocity * s / (2.0 * mass)
     heave = -k * cl

@@ -26,11 +26,11 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 
-from ..errors import SiadSimError
+from ..config.scenario import RunSpec, Scenario
 from ..core.sensors import AirDataSensor
 from ..core.stepper import StepSimulation
+from ..errors import SiadSimError
 from ..flight_software import CommandType, DeployStateMachine
-from ..config.scenario import RunSpec, Scenario
 
 DEG = math.pi / 180.0
 
@@ -92,10 +92,21 @@ def simulate(spec: RunSpec) -> RunObservation:
         while True:
             sample = sensor.sample(truth.step, truth.time, truth.mach, truth.alpha)
             for command in logic.step(truth.step, truth.time, sample):
-                observation.commands.append(CommandRecord(
-                    command.name, command.step, command.sim_time, command.reason, command.state,
-                    command.sensed_mach, command.sensed_alpha, command.sensed_alpha_envelope,
-                    truth.mach, truth.alpha, truth.alpha_envelope))
+                observation.commands.append(
+                    CommandRecord(
+                        command.name,
+                        command.step,
+                        command.sim_time,
+                        command.reason,
+                        command.state,
+                        command.sensed_mach,
+                        command.sensed_alpha,
+                        command.sensed_alpha_envelope,
+                        truth.mach,
+                        truth.alpha,
+                        truth.alpha_envelope,
+                    )
+                )
                 if command.command == CommandType.SIAD_DEPLOY:
                     sim.command_siad()
                 else:
@@ -117,9 +128,17 @@ def simulate(spec: RunSpec) -> RunObservation:
     return observation
 
 
-def observation_from_records(commands, history, faults, truth_at, end_reason: str, end_step: int,
-                             end_time: float, mach_alpha_10=None,
-                             engine: str = "ros-graph") -> RunObservation:
+def observation_from_records(
+    commands,
+    history,
+    faults,
+    truth_at,
+    end_reason: str,
+    end_step: int,
+    end_time: float,
+    mach_alpha_10=None,
+    engine: str = "ros-graph",
+) -> RunObservation:
     """A RunObservation from what another engine recorded, for `--graph`.
 
     commands: Command.as_dict() of every command (the deploy-logic node has
@@ -133,26 +152,55 @@ def observation_from_records(commands, history, faults, truth_at, end_reason: st
         c = c if isinstance(c, dict) else c.as_dict()
         mach, alpha, envelope = truth_at(int(c["step"]))
         name = c["command"] if isinstance(c["command"], str) else CommandType(c["command"]).name
-        records.append(CommandRecord(name, int(c["step"]), float(c["sim_time"]), c["reason"],
-                                     c["state"], float(c["sensed_mach"]), float(c["sensed_alpha"]),
-                                     float(c["sensed_alpha_envelope"]), float(mach), float(alpha),
-                                     float(envelope)))
+        records.append(
+            CommandRecord(
+                name,
+                int(c["step"]),
+                float(c["sim_time"]),
+                c["reason"],
+                c["state"],
+                float(c["sensed_mach"]),
+                float(c["sensed_alpha"]),
+                float(c["sensed_alpha_envelope"]),
+                float(mach),
+                float(alpha),
+                float(envelope),
+            )
+        )
     states = []
     for t in history:
         t = t if isinstance(t, dict) else asdict(t)
         states.append((int(t["step"]), float(t["time"]), t["state"]))
-    return RunObservation(records, states, list(faults), end_reason, int(end_step), float(end_time),
-                          mach_alpha_10, engine)
+    return RunObservation(
+        records, states, list(faults), end_reason, int(end_step), float(end_time), mach_alpha_10, engine
+    )
 
 
 # --- per-run results -------------------------------------------------------------------------
 
 RESULT_COLUMNS = [
-    "run", "sensor_seed", "passed", "failures",
-    "siad_time_s", "siad_true_mach", "siad_sensed_mach", "siad_trigger",
-    "chute_time_s", "chute_true_mach", "chute_sensed_mach", "chute_true_alpha_deg",
-    "chute_true_envelope_deg", "chute_sensed_envelope_deg", "chute_trigger", "chute_reason",
-    "final_state", "state_history", "faults", "end_reason", "end_time_s", "mach_alpha_10",
+    "run",
+    "sensor_seed",
+    "passed",
+    "failures",
+    "siad_time_s",
+    "siad_true_mach",
+    "siad_sensed_mach",
+    "siad_trigger",
+    "chute_time_s",
+    "chute_true_mach",
+    "chute_sensed_mach",
+    "chute_true_alpha_deg",
+    "chute_true_envelope_deg",
+    "chute_sensed_envelope_deg",
+    "chute_trigger",
+    "chute_reason",
+    "final_state",
+    "state_history",
+    "faults",
+    "end_reason",
+    "end_time_s",
+    "mach_alpha_10",
 ]
 
 
@@ -177,9 +225,11 @@ def evaluate(spec: RunSpec, observation: RunObservation, requirements) -> dict:
         "chute_sensed_mach": chute.sensed_mach if chute else None,
         "chute_true_alpha_deg": abs(chute.true_alpha) / DEG if chute else None,
         "chute_true_envelope_deg": chute.true_alpha_envelope / DEG if chute else None,
-        "chute_sensed_envelope_deg": (chute.sensed_alpha_envelope / DEG
-                                      if chute and math.isfinite(chute.sensed_alpha_envelope)
-                                      else None),
+        "chute_sensed_envelope_deg": (
+            chute.sensed_alpha_envelope / DEG
+            if chute and math.isfinite(chute.sensed_alpha_envelope)
+            else None
+        ),
         "chute_trigger": trigger_of(chute.reason) if chute else "",
         "chute_reason": chute.reason if chute else "",
         "final_state": observation.states[-1][2] if observation.states else "",
@@ -200,6 +250,7 @@ def evaluate(spec: RunSpec, observation: RunObservation, requirements) -> dict:
 
 
 # --- campaigns ---------------------------------------------------------------------------------
+
 
 @dataclass
 class CampaignResult:
@@ -226,17 +277,20 @@ class CampaignResult:
         return self.runs / self.wall_time_s if self.wall_time_s > 0 else math.nan
 
     def summary_line(self) -> str:
-        return (f"campaign {self.scenario.name}: {self.passed}/{self.runs} runs passed "
-                f"({100.0 * self.success_rate:.1f} %) [{self.engine} engine, {self.jobs} job(s), "
-                f"{self.wall_time_s:.1f} s, {self.runs_per_second:.2f} runs/s]")
+        return (
+            f"campaign {self.scenario.name}: {self.passed}/{self.runs} runs passed "
+            f"({100.0 * self.success_rate:.1f} %) [{self.engine} engine, {self.jobs} job(s), "
+            f"{self.wall_time_s:.1f} s, {self.runs_per_second:.2f} runs/s]"
+        )
 
 
 def _run_one(runner, spec: RunSpec) -> tuple[int, RunObservation]:
     return spec.index, runner(spec)
 
 
-def run_campaign(scenario: Scenario, runs: int, jobs: int = 1, runner=simulate,
-                 engine: str = "in-process", progress=None) -> CampaignResult:
+def run_campaign(
+    scenario: Scenario, runs: int, jobs: int = 1, runner=simulate, engine: str = "in-process", progress=None
+) -> CampaignResult:
     """Run `runs` dispersed runs of the scenario; results in run order whatever `jobs` is.
 
     runner: RunSpec -> RunObservation (a picklable top-level function if jobs > 1).

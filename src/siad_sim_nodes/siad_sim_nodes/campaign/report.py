@@ -27,10 +27,19 @@ from pathlib import Path
 from ..errors import ConfigurationError
 from .engine import RESULT_COLUMNS, CampaignResult
 
-PLOTS = {"mach_hist": "chute_mach_hist.png", "alpha_hist": "chute_alpha_hist.png",
-         "scatter": "chute_mach_vs_alpha.png"}
-STAT_COLUMNS = ("chute_true_mach", "chute_true_alpha_deg", "chute_true_envelope_deg",
-                "siad_true_mach", "chute_time_s", "siad_time_s")
+PLOTS = {
+    "mach_hist": "chute_mach_hist.png",
+    "alpha_hist": "chute_alpha_hist.png",
+    "scatter": "chute_mach_vs_alpha.png",
+}
+STAT_COLUMNS = (
+    "chute_true_mach",
+    "chute_true_alpha_deg",
+    "chute_true_envelope_deg",
+    "siad_true_mach",
+    "chute_time_s",
+    "siad_time_s",
+)
 
 
 def columns_of(rows) -> list[str]:
@@ -60,8 +69,16 @@ def to_csv(rows) -> str:
 
 def read_csv(path) -> list[dict]:
     """runs.csv back as rows with the types evaluate() produced (for checks and tests)."""
-    text_columns = {"failures", "siad_trigger", "chute_trigger", "chute_reason", "final_state",
-                    "state_history", "faults", "end_reason"}
+    text_columns = {
+        "failures",
+        "siad_trigger",
+        "chute_trigger",
+        "chute_reason",
+        "final_state",
+        "state_history",
+        "faults",
+        "end_reason",
+    }
     rows = []
     with open(path, newline="") as handle:
         for raw in csv.DictReader(handle):
@@ -82,8 +99,7 @@ def read_csv(path) -> list[dict]:
 def stats(values) -> dict:
     values = sorted(v for v in values if v is not None and math.isfinite(v))
     if not values:
-        return {"count": 0, "min": None, "p05": None, "mean": None, "p50": None, "p95": None,
-                "max": None}
+        return {"count": 0, "min": None, "p05": None, "mean": None, "p50": None, "p95": None, "max": None}
 
     def quantile(q):
         pos = q * (len(values) - 1)
@@ -91,9 +107,15 @@ def stats(values) -> dict:
         j = min(i + 1, len(values) - 1)
         return values[i] + (pos - i) * (values[j] - values[i])
 
-    return {"count": len(values), "min": values[0], "p05": quantile(0.05),
-            "mean": math.fsum(values) / len(values), "p50": quantile(0.5), "p95": quantile(0.95),
-            "max": values[-1]}
+    return {
+        "count": len(values),
+        "min": values[0],
+        "p05": quantile(0.05),
+        "mean": math.fsum(values) / len(values),
+        "p50": quantile(0.5),
+        "p95": quantile(0.95),
+        "max": values[-1],
+    }
 
 
 def summarize(rows, scenario=None, engine: str = "", jobs: int = 1, wall_time_s: float = math.nan) -> dict:
@@ -134,8 +156,10 @@ def to_markdown(summary: dict, scenario=None) -> str:
         lines += [scenario.description.strip(), ""]
     rate = "-" if s["success_rate"] is None else f"{100.0 * s['success_rate']:.1f} %"
     lines += [
-        f"**{s['passed']}/{s['runs']} runs passed ({rate})**", "",
-        "| item | value |", "|---|---|",
+        f"**{s['passed']}/{s['runs']} runs passed ({rate})**",
+        "",
+        "| item | value |",
+        "|---|---|",
         f"| runs | {s['runs']} |",
         f"| passed | {s['passed']} |",
         f"| failed | {s['failed']} |",
@@ -150,30 +174,50 @@ def to_markdown(summary: dict, scenario=None) -> str:
         lines += ["## Requirements", ""] + [f"- {r}" for r in s["requirements"]] + [""]
     lines += ["## Failures by requirement", "", "| requirement | failed runs |", "|---|---|"]
     lines += [f"| {k} | {v} |" for k, v in s["failures_by_requirement"].items()] or ["| (none) | 0 |"]
-    lines += ["", "## Deployment statistics", "",
-              "| quantity | count | min | p05 | mean | p50 | p95 | max |",
-              "|---|---|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        "## Deployment statistics",
+        "",
+        "| quantity | count | min | p05 | mean | p50 | p95 | max |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for name, st in s["stats"].items():
-        lines.append(f"| {name} | {st['count']} | {fmt(st['min'])} | {fmt(st['p05'])} | "
-                     f"{fmt(st['mean'])} | {fmt(st['p50'])} | {fmt(st['p95'])} | {fmt(st['max'])} |")
-    for title, key in (("Parachute triggers", "chute_triggers"), ("SIAD triggers", "siad_triggers"),
-                       ("Final states", "final_states"), ("End reasons", "end_reasons")):
+        lines.append(
+            f"| {name} | {st['count']} | {fmt(st['min'])} | {fmt(st['p05'])} | "
+            f"{fmt(st['mean'])} | {fmt(st['p50'])} | {fmt(st['p95'])} | {fmt(st['max'])} |"
+        )
+    for title, key in (
+        ("Parachute triggers", "chute_triggers"),
+        ("SIAD triggers", "siad_triggers"),
+        ("Final states", "final_states"),
+        ("End reasons", "end_reasons"),
+    ):
         lines += ["", f"## {title}", "", "| value | runs |", "|---|---|"]
         lines += [f"| {k} | {v} |" for k, v in s[key].items()]
     failed = s["failed_runs"]
     lines += ["", "## Failed runs", ""]
-    lines.append(", ".join(str(i) for i in failed[:50]) + (" ..." if len(failed) > 50 else "")
-                 if failed else "none")
-    lines += ["", "## Plots", "",
-              f"![true Mach at the parachute command]({PLOTS['mach_hist']})", "",
-              f"![|alpha_true| at the parachute command]({PLOTS['alpha_hist']})", "",
-              f"![Mach against |alpha| at the parachute command]({PLOTS['scatter']})", "",
-              "Per-run results: [runs.csv](runs.csv).", ""]
+    lines.append(
+        ", ".join(str(i) for i in failed[:50]) + (" ..." if len(failed) > 50 else "") if failed else "none"
+    )
+    lines += [
+        "",
+        "## Plots",
+        "",
+        f"![true Mach at the parachute command]({PLOTS['mach_hist']})",
+        "",
+        f"![|alpha_true| at the parachute command]({PLOTS['alpha_hist']})",
+        "",
+        f"![Mach against |alpha| at the parachute command]({PLOTS['scatter']})",
+        "",
+        "Per-run results: [runs.csv](runs.csv).",
+        "",
+    ]
     return "\n".join(lines)
 
 
 def write_plots(rows, out: Path, scenario=None) -> list[Path]:
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -211,18 +255,34 @@ def write_plots(rows, out: Path, scenario=None) -> list[Path]:
     fig, ax = plt.subplots(figsize=(6, 4.5))
     ok = [r for r in chute if r["passed"]]
     bad = [r for r in chute if not r["passed"]]
-    ax.scatter([r["chute_true_mach"] for r in ok], [r["chute_true_alpha_deg"] for r in ok], s=12,
-               color="tab:green", label=f"pass ({len(ok)})")
-    ax.scatter([r["chute_true_mach"] for r in bad], [r["chute_true_alpha_deg"] for r in bad], s=14,
-               color="tab:red", marker="x", label=f"fail ({len(bad)})")
+    ax.scatter(
+        [r["chute_true_mach"] for r in ok],
+        [r["chute_true_alpha_deg"] for r in ok],
+        s=12,
+        color="tab:green",
+        label=f"pass ({len(ok)})",
+    )
+    ax.scatter(
+        [r["chute_true_mach"] for r in bad],
+        [r["chute_true_alpha_deg"] for r in bad],
+        s=14,
+        color="tab:red",
+        marker="x",
+        label=f"fail ({len(bad)})",
+    )
     if reqs is not None and reqs.chute_alpha_max_deg is not None:
         ax.axhline(reqs.chute_alpha_max_deg, color="tab:red", ls="--", lw=1)
     if reqs is not None and reqs.chute_mach_min is not None:
         for x in (reqs.chute_mach_min, reqs.chute_mach_max):
             ax.axvline(x, color="tab:red", ls=":", lw=1)
     ax.legend(fontsize=8)
-    finish(fig, ax, PLOTS["scatter"], "true Mach at the parachute command",
-           "|alpha_true| at the parachute command, deg")
+    finish(
+        fig,
+        ax,
+        PLOTS["scatter"],
+        "true Mach at the parachute command",
+        "|alpha_true| at the parachute command, deg",
+    )
     return paths
 
 
@@ -235,8 +295,9 @@ def write_report(result: CampaignResult, out) -> dict:
         probe.write_text("")
         probe.unlink()
     except OSError as exc:
-        raise ConfigurationError(f"--out {out}: cannot write ({exc.strerror}); accepted is a "
-                                 "writable folder") from None
+        raise ConfigurationError(
+            f"--out {out}: cannot write ({exc.strerror}); accepted is a writable folder"
+        ) from None
     rows = result.rows
     # the summary is computed from the rows as read back from the CSV text, so it cannot drift
     csv_text = to_csv(rows)

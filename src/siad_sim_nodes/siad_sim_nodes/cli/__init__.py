@@ -19,8 +19,10 @@ COMMAND_MODULES = (case, run, batch, recording, visualization, campaign)
 
 
 def build_parser() -> OneLineParser:
-    parser = OneLineParser(prog="siad-sim", description=(
-        "Flight-software-in-the-loop simulator of SIAD-augmented Mars entry pitch oscillation."))
+    parser = OneLineParser(
+        prog="siad-sim",
+        description=("Flight-software-in-the-loop simulator of SIAD-augmented Mars entry pitch oscillation."),
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
     for module in COMMAND_MODULES:
@@ -48,6 +50,8 @@ def main(argv=None) -> int:
     except Exception as exc:  # last resort: one line, never a traceback unless debugging
         if os.environ.get("SIAD_SIM_DEBUG"):
             raise
-        sys.stderr.write(f"siad-sim {args.command}: internal error: {type(exc).__name__}: {exc} "
-                         "(set SIAD_SIM_DEBUG=1 for a traceback)\n")
+        sys.stderr.write(
+            f"siad-sim {args.command}: internal error: {type(exc).__name__}: {exc} "
+            "(set SIAD_SIM_DEBUG=1 for a traceback)\n"
+        )
         return 1

@@ -29,7 +29,8 @@ def value_grid(text: str) -> list[float]:
     if not text.strip():
         raise argparse.ArgumentTypeError(
             f"{text!r} is not accepted; accepted is a comma-separated list of numbers and "
-            "START:STOP:STEP ranges, e.g. 0.5,1,1.5 or 0:2:0.1")
+            "START:STOP:STEP ranges, e.g. 0.5,1,1.5 or 0:2:0.1"
+        )
     values: list[float] = []
     for item in (t.strip() for t in text.split(",")):
         parts = item.split(":")
@@ -37,18 +38,24 @@ def value_grid(text: str) -> list[float]:
             numbers = [float(p) for p in parts]
         except ValueError:
             numbers = None
-        if not item or numbers is None or len(numbers) not in (1, 3) \
-                or not all(math.isfinite(v) for v in numbers):
+        if (
+            not item
+            or numbers is None
+            or len(numbers) not in (1, 3)
+            or not all(math.isfinite(v) for v in numbers)
+        ):
             raise argparse.ArgumentTypeError(
                 f"{item!r} is not accepted; accepted are finite numbers and START:STOP:STEP "
-                "ranges, e.g. 0.5,1,1.5 or 0:2:0.1")
+                "ranges, e.g. 0.5,1,1.5 or 0:2:0.1"
+            )
         if len(numbers) == 1:
             values.append(numbers[0])
             continue
         start, stop, step = numbers
         if step <= 0.0:
             raise argparse.ArgumentTypeError(
-                f"{item!r}: STEP must be > 0; accepted is START:STOP:STEP with STEP > 0")
+                f"{item!r}: STEP must be > 0; accepted is START:STOP:STEP with STEP > 0"
+            )
         count = math.floor((stop - start) / step + 1e-9) + 1
         if count > 1_000_000:
             raise argparse.ArgumentTypeError(f"{item!r}: {count} values; accepted is at most 10^6")
@@ -57,22 +64,36 @@ def value_grid(text: str) -> list[float]:
 
 
 def cmd_sweep(args) -> int:
-    from ..progress import ProgressBar
     from ..batch.sweep import run_sweep, to_points
+    from ..progress import ProgressBar
+
     if not args.values:
-        raise UsageError(f"sweep {args.parameter}: the grid has no cases (--values gives no "
-                         "value); accepted is at least one value, e.g. 0.5,1 or 0:2:0.1 with "
-                         "START <= STOP")
+        raise UsageError(
+            f"sweep {args.parameter}: the grid has no cases (--values gives no "
+            "value); accepted is at least one value, e.g. 0.5,1 or 0:2:0.1 with "
+            "START <= STOP"
+        )
     total = len(args.values) * len(args.siad)
     progress = None
     if not args.no_progress:
         progress = ProgressBar(total, f"sweep {args.parameter}", unit="cases")
-    run = run_sweep(args.parameter, args.values, args.siad, engine=args.engine, out=args.out,
-                    jobs=args.jobs, scheduler=args.scheduler, task_size=args.task_size,
-                    progress=progress, connect_timeout=args.connect_timeout)
-    note = (f"siad-sim sweep: {run.computed} case(s) computed, {run.resumed} resumed"
-            f"{' from ' + args.out if args.out and run.resumed else ''} "
-            f"[{run.engine} engine, {run.where}, {run.workers} worker(s), {run.wall_time_s:.2f} s]")
+    run = run_sweep(
+        args.parameter,
+        args.values,
+        args.siad,
+        engine=args.engine,
+        out=args.out,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        task_size=args.task_size,
+        progress=progress,
+        connect_timeout=args.connect_timeout,
+    )
+    note = (
+        f"siad-sim sweep: {run.computed} case(s) computed, {run.resumed} resumed"
+        f"{' from ' + args.out if args.out and run.resumed else ''} "
+        f"[{run.engine} engine, {run.where}, {run.workers} worker(s), {run.wall_time_s:.2f} s]"
+    )
     sys.stderr.write(note + "\n")
     if args.json:
         print(json.dumps(to_points(run.rows)))
@@ -82,8 +103,7 @@ def cmd_sweep(args) -> int:
     table = {(r["siad"], r["value"]): r for r in run.rows}
     print(f"  {'value':>8} " + " ".join(f"{s:>14}" for s in siads))
     for value in dict.fromkeys(r["value"] for r in run.rows):
-        print(f"  {value:8g} " + " ".join(f"{fmt(table[(s, value)]['mach_alpha_10']):>14}"
-                                          for s in siads))
+        print(f"  {value:8g} " + " ".join(f"{fmt(table[(s, value)]['mach_alpha_10']):>14}" for s in siads))
     if args.out:
         print(f"  wrote {args.out}")
     return 0
@@ -96,9 +116,10 @@ def cmd_bench_engine(args) -> int:
     """Reference and batch engine on the same random cases, in this process."""
     from ..batch.cases import random_cases
     from ..batch.engine import run_batch
-    from ..progress import ProgressBar
     from ..batch.trajectory import clear_cache
     from ..core import run_case
+    from ..progress import ProgressBar
+
     cases = random_cases(args.cases, args.seed)
     # warm-up outside the timings: imports, table loading
     run_case(cases[0])
@@ -142,49 +163,89 @@ def cmd_bench_engine(args) -> int:
     if args.json:
         print(json.dumps(result))
         return 0
-    print(f"siad-sim bench engine: {len(cases)} random cases (seed {args.seed}; four "
-          "parameterizations, both SIADs), one process")
-    print(f"  reference (solve_ivp)  {result['reference_cases_per_s']:10.2f} cases/s "
-          f"({t_reference:.2f} s)")
-    print(f"  batch                  {result['batch_cases_per_s']:10.2f} cases/s ({t_batch:.3f} s, "
-          f"median of {BATCH_REPEATS} runs)")
+    print(
+        f"siad-sim bench engine: {len(cases)} random cases (seed {args.seed}; four "
+        "parameterizations, both SIADs), one process"
+    )
+    print(f"  reference (solve_ivp)  {result['reference_cases_per_s']:10.2f} cases/s ({t_reference:.2f} s)")
+    print(
+        f"  batch                  {result['batch_cases_per_s']:10.2f} cases/s ({t_batch:.3f} s, "
+        f"median of {BATCH_REPEATS} runs)"
+    )
     print(f"  ratio                  {result['ratio']:10.1f}")
-    print(f"  max |dM_alpha=10|      {fmt(result['max_abs_delta_mach'], '.2e', 'n/a'):>10} "
-          f"({len(deltas)} cases exceeding 10 deg in both; {disagreements} disagreement(s) on "
-          "whether 10 deg is exceeded)")
+    print(
+        f"  max |dM_alpha=10|      {fmt(result['max_abs_delta_mach'], '.2e', 'n/a'):>10} "
+        f"({len(deltas)} cases exceeding 10 deg in both; {disagreements} disagreement(s) on "
+        "whether 10 deg is exceeded)"
+    )
     return 0
 
 
 def cmd_bench_graph(args) -> int:
     from ..graph.bench import bench_graph
+
     return bench_graph(args)
 
 
 def add_commands(sub) -> None:
     sweep = sub.add_parser("sweep", help="M_alpha=10 over one damping parameter (Figs. 10-13)")
     sweep.add_argument("parameter", choices=["cmq-max", "cmq-scale", "cmq-dmach", "cmq-dalpha"])
-    sweep.add_argument("--values", type=value_grid, required=True, metavar="A,B,C|START:STOP:STEP",
-                       help="values: numbers and START:STOP:STEP ranges, comma-separated")
-    sweep.add_argument("--siad", type=siad_list, default=["isotensoid", "tension_cone"],
-                       metavar="iso,tc", help="SIADs to sweep (default both)")
-    sweep.add_argument("--out", metavar="FILE.csv|FILE.parquet",
-                       help="stream the results to this file (CSV, or Parquet by extension); "
-                            "re-running into the same file resumes the sweep")
+    sweep.add_argument(
+        "--values",
+        type=value_grid,
+        required=True,
+        metavar="A,B,C|START:STOP:STEP",
+        help="values: numbers and START:STOP:STEP ranges, comma-separated",
+    )
+    sweep.add_argument(
+        "--siad",
+        type=siad_list,
+        default=["isotensoid", "tension_cone"],
+        metavar="iso,tc",
+        help="SIADs to sweep (default both)",
+    )
+    sweep.add_argument(
+        "--out",
+        metavar="FILE.csv|FILE.parquet",
+        help="stream the results to this file (CSV, or Parquet by extension); "
+        "re-running into the same file resumes the sweep",
+    )
     sweep.add_argument("--json", action="store_true", help="print a JSON list")
-    sweep.add_argument("--engine", choices=["batch", "reference"], default="batch",
-                       help="batch (default: many cases at once, fixed-step 5th-order RK) or "
-                            "reference (solve_ivp RK45, one case at a time: the oracle)")
-    sweep.add_argument("--scheduler", metavar="tcp://HOST:PORT", default=None,
-                       help="run the cases on this existing dask.distributed scheduler")
-    sweep.add_argument("--connect-timeout", type=finite_float(0.1, 3600.0), default=10.0,
-                       metavar="S", help="seconds to wait for the scheduler (default 10)")
-    sweep.add_argument("--jobs", type=positive_int("a number of processes", allow_zero=True,
-                                                   high=1024),
-                       default=0, metavar="J",
-                       help="local worker processes (default 0: one per CPU, none for small "
-                            "sweeps; 1: in this process); ignored with --scheduler")
-    sweep.add_argument("--task-size", type=positive_int("a number of cases", high=100_000),
-                       default=None, metavar="N", help="cases per task (default: automatic)")
+    sweep.add_argument(
+        "--engine",
+        choices=["batch", "reference"],
+        default="batch",
+        help="batch (default: many cases at once, fixed-step 5th-order RK) or "
+        "reference (solve_ivp RK45, one case at a time: the oracle)",
+    )
+    sweep.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        default=None,
+        help="run the cases on this existing dask.distributed scheduler",
+    )
+    sweep.add_argument(
+        "--connect-timeout",
+        type=finite_float(0.1, 3600.0),
+        default=10.0,
+        metavar="S",
+        help="seconds to wait for the scheduler (default 10)",
+    )
+    sweep.add_argument(
+        "--jobs",
+        type=positive_int("a number of processes", allow_zero=True, high=1024),
+        default=0,
+        metavar="J",
+        help="local worker processes (default 0: one per CPU, none for small "
+        "sweeps; 1: in this process); ignored with --scheduler",
+    )
+    sweep.add_argument(
+        "--task-size",
+        type=positive_int("a number of cases", high=100_000),
+        default=None,
+        metavar="N",
+        help="cases per task (default: automatic)",
+    )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     sweep.set_defaults(handler=cmd_sweep)
 
@@ -195,12 +256,24 @@ def add_commands(sub) -> None:
     graph.add_argument("--runs", type=int, default=1, help="runs per mode (default 1)")
     graph.add_argument("--json", action="store_true", help="print one JSON object")
     graph.set_defaults(handler=cmd_bench_graph)
-    engine = bsub.add_parser("engine", help="cases/s of the reference and the batch engine, "
-                                            "their ratio and the largest |dM_alpha=10|")
-    engine.add_argument("--cases", type=positive_int("a number of cases", high=100_000),
-                        default=200, metavar="N", help="random cases (default 200)")
-    engine.add_argument("--seed", type=positive_int("a seed", allow_zero=True), default=20240611,
-                        metavar="S", help="seed of the random cases (default 20240611)")
+    engine = bsub.add_parser(
+        "engine",
+        help="cases/s of the reference and the batch engine, their ratio and the largest |dM_alpha=10|",
+    )
+    engine.add_argument(
+        "--cases",
+        type=positive_int("a number of cases", high=100_000),
+        default=200,
+        metavar="N",
+        help="random cases (default 200)",
+    )
+    engine.add_argument(
+        "--seed",
+        type=positive_int("a seed", allow_zero=True),
+        default=20240611,
+        metavar="S",
+        help="seed of the random cases (default 20240611)",
+    )
     engine.add_argument("--json", action="store_true", help="print one JSON object")
     engine.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     engine.set_defaults(handler=cmd_bench_engine)

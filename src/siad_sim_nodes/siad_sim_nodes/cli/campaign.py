@@ -15,19 +15,35 @@ import sys
 from ..errors import ConfigurationError
 from .args import positive_int
 
+
 def add_commands(subparsers) -> None:
     """Add `campaign` to siad-sim's sub-parsers (parser_class OneLineParser)."""
     campaign = subparsers.add_parser(
-        "campaign", help="Monte Carlo campaign of a scenario over seeds and dispersions")
+        "campaign", help="Monte Carlo campaign of a scenario over seeds and dispersions"
+    )
     campaign.add_argument("scenario", metavar="SCENARIO.yaml", help="scenario file (scenarios/README.md)")
-    campaign.add_argument("--runs", type=positive_int("a number of runs"), default=100, metavar="N",
-                          help="number of runs (default 100)")
-    campaign.add_argument("--jobs", type=positive_int("a number of processes", allow_zero=True),
-                          default=1, metavar="J", help="worker processes (default 1; 0 = one per CPU)")
-    campaign.add_argument("--graph", action="store_true",
-                          help="run each case through the full ROS 2 graph instead of in-process")
-    campaign.add_argument("--out", default=None, metavar="DIR",
-                          help="report folder (default campaigns/<scenario name>)")
+    campaign.add_argument(
+        "--runs",
+        type=positive_int("a number of runs"),
+        default=100,
+        metavar="N",
+        help="number of runs (default 100)",
+    )
+    campaign.add_argument(
+        "--jobs",
+        type=positive_int("a number of processes", allow_zero=True),
+        default=1,
+        metavar="J",
+        help="worker processes (default 1; 0 = one per CPU)",
+    )
+    campaign.add_argument(
+        "--graph",
+        action="store_true",
+        help="run each case through the full ROS 2 graph instead of in-process",
+    )
+    campaign.add_argument(
+        "--out", default=None, metavar="DIR", help="report folder (default campaigns/<scenario name>)"
+    )
     campaign.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     campaign.set_defaults(handler=cmd_campaign)
 
@@ -35,18 +51,22 @@ def add_commands(subparsers) -> None:
 def cmd_campaign(args) -> int:
     from ..campaign import load_scenario, run_campaign, write_report
     from ..campaign.engine import default_jobs, simulate
-    from ..progress import ProgressBar
     from ..campaign.report import default_out_dir
+    from ..progress import ProgressBar
 
     scenario = load_scenario(args.scenario)
     if scenario.requirements is None:
-        raise ConfigurationError(f"requirements: missing in {args.scenario}; a campaign needs a "
-                                 "requirements section (inline or a file name)")
+        raise ConfigurationError(
+            f"requirements: missing in {args.scenario}; a campaign needs a "
+            "requirements section (inline or a file name)"
+        )
     if args.graph:  # the graph needs rclpy, whose libraries must be on LD_LIBRARY_PATH at start
         from ..graph.rosenv import ensure_ros_environment
+
         ensure_ros_environment(sys.argv[1:])
     if args.graph:
         from ..graph.runner import run_campaign_case
+
         runner, engine = run_campaign_case, "ros-graph"
     else:
         runner, engine = simulate, "in-process"

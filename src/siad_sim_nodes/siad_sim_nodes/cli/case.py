@@ -6,12 +6,12 @@ import json
 import sys
 import time
 
-from .args import (SIAD_CHOICES, OneLineParser, add_damping_options, damping_from, finite_float,
-                   positive_float)
+from .args import SIAD_CHOICES, OneLineParser, add_damping_options, damping_from, finite_float, positive_float
 
 
 def cmd_case(args) -> int:
     from ..core import CaseConfig, run_case
+
     config = CaseConfig(siad=SIAD_CHOICES[args.siad], damping=damping_from(args))
     started = time.perf_counter()
     result = run_case(config)
@@ -24,14 +24,20 @@ def cmd_case(args) -> int:
     limit = summary["alpha_limit_deg"]
     print(f"siad-sim case: SIAD {summary['siad']}, damping {describe_damping(config.damping)}")
     if summary["deploy_time_s"] is not None:
-        print(f"  SIAD deployed      t = {summary['deploy_time_s']:.2f} s at Mach {summary['deploy_mach']:.3f}")
+        print(
+            f"  SIAD deployed      t = {summary['deploy_time_s']:.2f} s at Mach {summary['deploy_mach']:.3f}"
+        )
     if summary["mach_alpha_10"] is None:
         print(f"  |alpha| > {limit:g} deg   never (max |alpha| = {summary['max_abs_alpha_deg']:.2f} deg)")
     else:
-        print(f"  |alpha| > {limit:g} deg   first at Mach {summary['mach_alpha_10']:.3f} "
-              f"(t = {summary['time_alpha_10_s']:.2f} s)  <- M_alpha=10")
-    print(f"  run ended          t = {summary['time_final_s']:.2f} s at Mach {summary['mach_final']:.3f} "
-          f"({summary['end_reason']})")
+        print(
+            f"  |alpha| > {limit:g} deg   first at Mach {summary['mach_alpha_10']:.3f} "
+            f"(t = {summary['time_alpha_10_s']:.2f} s)  <- M_alpha=10"
+        )
+    print(
+        f"  run ended          t = {summary['time_final_s']:.2f} s at Mach {summary['mach_final']:.3f} "
+        f"({summary['end_reason']})"
+    )
     print(f"  wall time          {wall:.3f} s")
     return 0
 
@@ -53,12 +59,22 @@ def describe_damping(d) -> str:
 
 # --- validate ---------------------------------------------------------------------------------
 
+
 def cmd_validate(args) -> int:
     from ..core.validation import BallisticRangeProblem, solve_numerically
-    problem = BallisticRangeProblem(mass=args.mass, iyy=args.iyy, diameter=args.diameter,
-                                    density=args.density, ca=args.ca, cm_alpha=args.cma,
-                                    cmq=args.cmq, v0=args.v0, v1=args.v1,
-                                    alpha0_deg=args.alpha0_deg)
+
+    problem = BallisticRangeProblem(
+        mass=args.mass,
+        iyy=args.iyy,
+        diameter=args.diameter,
+        density=args.density,
+        ca=args.ca,
+        cm_alpha=args.cma,
+        cmq=args.cmq,
+        v0=args.v0,
+        v1=args.v1,
+        alpha0_deg=args.alpha0_deg,
+    )
     result = solve_numerically(problem)
     summary = result.summary()
     summary.update({"mu": problem.mu, "nu": problem.nu, "nu_paper_eq14": problem.nu_paper})
@@ -66,8 +82,10 @@ def cmd_validate(args) -> int:
         print(json.dumps(summary))
     else:
         print("siad-sim validate cauchy-euler: Euler trajectory + RK45 pitch vs Eq. (12)")
-        print(f"  mu = {problem.mu:.6g}, nu = sqrt(b0 - mu^2) = {problem.nu:.6g} "
-              f"(paper Eq. 14 without mu^2: {problem.nu_paper:.6g})")
+        print(
+            f"  mu = {problem.mu:.6g}, nu = sqrt(b0 - mu^2) = {problem.nu:.6g} "
+            f"(paper Eq. 14 without mu^2: {problem.nu_paper:.6g})"
+        )
         print(f"  {summary['cycles']:.2f} cycles, {summary['samples']} samples, dt = {summary['dt_s']:.3g} s")
         print(f"  max |alpha_numeric - alpha_analytic| = {summary['max_abs_error_deg']:.3g} deg")
     return 0
@@ -75,9 +93,11 @@ def cmd_validate(args) -> int:
 
 # --- paper ----------------------------------------------------------------------------------------
 
+
 def cmd_paper(args) -> int:
     from ..paper.figures import regenerate
     from ..progress import ProgressBar
+
     progress = ProgressBar(0, "paper", unit="cases") if sys.stderr.isatty() else None
     outputs = regenerate(args.out, progress=progress)
     for path in outputs:
@@ -88,8 +108,12 @@ def cmd_paper(args) -> int:
 def add_commands(sub) -> None:
     """Add `case`, `validate` and `paper` to the sub-parsers of `siad-sim`."""
     case = sub.add_parser("case", help="run one case with the reference (core) integrators")
-    case.add_argument("--siad", choices=list(SIAD_CHOICES), default="iso",
-                      help="isotensoid (iso, default), tension cone (tc) or aeroshell only (none)")
+    case.add_argument(
+        "--siad",
+        choices=list(SIAD_CHOICES),
+        default="iso",
+        help="isotensoid (iso, default), tension cone (tc) or aeroshell only (none)",
+    )
     add_damping_options(case)
     case.add_argument("--json", action="store_true", help="print one JSON object")
     case.set_defaults(handler=cmd_case)
@@ -103,13 +127,18 @@ def add_commands(sub) -> None:
     ce.add_argument("--diameter", type=positive_float("a diameter in m"), required=True, metavar="M")
     ce.add_argument("--density", type=positive_float("a density in kg/m^3"), required=True, metavar="KGM3")
     ce.add_argument("--ca", type=positive_float("an axial force coefficient"), required=True, metavar="X")
-    ce.add_argument("--cma", type=finite_float(-100.0, -1e-9, "a negative number (per rad)"),
-                    required=True, metavar="PER_RAD")
+    ce.add_argument(
+        "--cma",
+        type=finite_float(-100.0, -1e-9, "a negative number (per rad)"),
+        required=True,
+        metavar="PER_RAD",
+    )
     ce.add_argument("--cmq", type=finite_float(-100.0, 100.0), required=True, metavar="X")
     ce.add_argument("--v0", type=positive_float("a speed in m/s"), required=True, metavar="MPS")
     ce.add_argument("--v1", type=positive_float("a speed in m/s"), required=True, metavar="MPS")
-    ce.add_argument("--alpha0-deg", type=finite_float(-20.0, 20.0, "an angle in deg"), required=True,
-                    metavar="DEG")
+    ce.add_argument(
+        "--alpha0-deg", type=finite_float(-20.0, 20.0, "an angle in deg"), required=True, metavar="DEG"
+    )
     ce.add_argument("--json", action="store_true", help="print one JSON object")
     ce.set_defaults(handler=cmd_validate)
 

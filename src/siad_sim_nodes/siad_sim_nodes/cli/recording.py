@@ -29,23 +29,43 @@ def add_commands(sub) -> None:
     info.add_argument("bag", metavar="BAG", help="rosbag2 folder, .mcap file or run folder")
     info.add_argument("--json", action="store_true", help="print one JSON object")
     info.set_defaults(handler=cmd_bag_info)
-    repair = actions.add_parser("repair", help="rebuild the MCAP summary and metadata.yaml of a "
-                                "recording whose recorder was killed (originals kept as *.orig)")
+    repair = actions.add_parser(
+        "repair",
+        help="rebuild the MCAP summary and metadata.yaml of a "
+        "recording whose recorder was killed (originals kept as *.orig)",
+    )
     repair.add_argument("bag", metavar="BAG", help="rosbag2 folder or .mcap file")
     repair.set_defaults(handler=cmd_bag_repair)
 
     play = sub.add_parser("play", help="publish a recording back onto ROS with its sim time on /clock")
     play.add_argument("bag", metavar="BAG", help="rosbag2 folder, .mcap file or run folder")
-    play.add_argument("--topics", type=topic_list, default=None, metavar="T,...",
-                      help="topics to publish (default: all recorded but /clock and /lockstep/ack)")
-    play.add_argument("--rate", type=finite_float(0.0, None, "a rate factor"), default=1.0,
-                      metavar="X", help="X times real time; 0: as fast as possible (default 1)")
-    play.add_argument("--wait", type=finite_float(0.0, 3600.0, "a time in s"), default=10.0,
-                      metavar="S", help="wait up to S wall seconds for subscribers (default 10)")
+    play.add_argument(
+        "--topics",
+        type=topic_list,
+        default=None,
+        metavar="T,...",
+        help="topics to publish (default: all recorded but /clock and /lockstep/ack)",
+    )
+    play.add_argument(
+        "--rate",
+        type=finite_float(0.0, None, "a rate factor"),
+        default=1.0,
+        metavar="X",
+        help="X times real time; 0: as fast as possible (default 1)",
+    )
+    play.add_argument(
+        "--wait",
+        type=finite_float(0.0, 3600.0, "a time in s"),
+        default=10.0,
+        metavar="S",
+        help="wait up to S wall seconds for subscribers (default 10)",
+    )
     play.set_defaults(handler=cmd_play)
 
-    compare = sub.add_parser("compare", help="differences of two runs in events and alpha history; "
-                             "exit 0 when equal within tolerance")
+    compare = sub.add_parser(
+        "compare",
+        help="differences of two runs in events and alpha history; exit 0 when equal within tolerance",
+    )
     compare.add_argument("run_a", metavar="RUN_A", help="recording or run folder")
     compare.add_argument("run_b", metavar="RUN_B", help="recording or run folder")
     compare.add_argument("--json", action="store_true", help="print one JSON object")
@@ -60,7 +80,8 @@ def topic_list(text: str) -> list[str]:
     if not text.strip() or any(not n.startswith("/") for n in names):
         raise argparse.ArgumentTypeError(
             f"{text!r} is not accepted; accepted is a comma-separated list of topics, e.g. "
-            "/attitude/pitch,/vehicle/events")
+            "/attitude/pitch,/vehicle/events"
+        )
     return names
 
 
@@ -86,10 +107,16 @@ def cmd_bag_info(args) -> int:
         "chunk_count": reader.chunk_count,
         "start_sim_time_s": _seconds(reader.start_ns),
         "end_sim_time_s": _seconds(reader.end_ns),
-        "topics": [{"name": t.name, "type": t.type, "message_count": t.message_count,
-                    "type_description_hash": t.type_description_hash,
-                    "offered_qos_profiles": t.offered_qos_profiles}
-                   for t in reader.topics.values()],
+        "topics": [
+            {
+                "name": t.name,
+                "type": t.type,
+                "message_count": t.message_count,
+                "type_description_hash": t.type_description_hash,
+                "offered_qos_profiles": t.offered_qos_profiles,
+            }
+            for t in reader.topics.values()
+        ],
     }
     if args.json:
         print(json.dumps(summary))
@@ -102,8 +129,10 @@ def cmd_bag_info(args) -> int:
     width = max((len(t.name) for t in reader.topics.values()), default=0)
     type_width = max((len(t.type) for t in reader.topics.values()), default=0)
     for t in reader.topics.values():
-        print(f"  {t.name:<{width}}  {t.type:<{type_width}}  {t.message_count:>8}  "
-              f"{_qos_summary(t.offered_qos_profiles)}")
+        print(
+            f"  {t.name:<{width}}  {t.type:<{type_width}}  {t.message_count:>8}  "
+            f"{_qos_summary(t.offered_qos_profiles)}"
+        )
     return 0
 
 
@@ -132,17 +161,21 @@ def cmd_play(args) -> int:
     check_definitions(reader, chosen)
     report = play(reader, chosen, args.rate, args.wait)
     for topic in report.unmatched:
-        sys.stderr.write(f"siad-sim play: warning: {topic} had no subscriber after {args.wait:g} s; "
-                         "played anyway\n")
+        sys.stderr.write(
+            f"siad-sim play: warning: {topic} had no subscriber after {args.wait:g} s; played anyway\n"
+        )
     for topic in report.unacknowledged:
-        sys.stderr.write(f"siad-sim play: warning: {topic}: not every subscriber acknowledged "
-                         "the last messages\n")
+        sys.stderr.write(
+            f"siad-sim play: warning: {topic}: not every subscriber acknowledged the last messages\n"
+        )
     span = ""
     if report.first_ns is not None:
         span = f", sim time {_seconds(report.first_ns):.3f} .. {_seconds(report.last_ns):.3f} s"
     rate = "as fast as possible" if args.rate == 0.0 else f"at {args.rate:g}x"
-    print(f"siad-sim play: {sum(report.counts.values())} messages on {len(report.counts)} topics "
-          f"and {report.clock_ticks} /clock ticks {rate}{span}")
+    print(
+        f"siad-sim play: {sum(report.counts.values())} messages on {len(report.counts)} topics "
+        f"and {report.clock_ticks} /clock ticks {rate}{span}"
+    )
     return 0
 
 

@@ -14,12 +14,15 @@ from .args import port as _port
 
 def _limit(text: str) -> float:
     import math
+
     try:
         value = float(text)
     except ValueError:
         value = math.nan
     if not (math.isfinite(value) and 0.0 < value < 90.0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not accepted; accepted is a number of degrees in (0, 90)")
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not accepted; accepted is a number of degrees in (0, 90)"
+        )
     return value
 
 
@@ -28,31 +31,55 @@ def add_commands(subparsers) -> None:
     from ..visualization.replay import DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT
 
     replay = subparsers.add_parser(
-        "replay", help="turn a recording (rosbag2 folder or .mcap) into a Rerun recording",
-        description=("Turn a siad-sim recording into a Rerun recording on the sim_time timeline: alpha "
-                     "with the limit and envelope, sensed vs true alpha and Mach, dynamic pressure, C_mq, "
-                     "C_m_alpha, inflation fraction and the deploy events, with the default blueprint. "
-                     "Without --rrd and without a viewer option it writes BAG.rrd next to BAG."))
+        "replay",
+        help="turn a recording (rosbag2 folder or .mcap) into a Rerun recording",
+        description=(
+            "Turn a siad-sim recording into a Rerun recording on the sim_time timeline: alpha "
+            "with the limit and envelope, sensed vs true alpha and Mach, dynamic pressure, C_mq, "
+            "C_m_alpha, inflation fraction and the deploy events, with the default blueprint. "
+            "Without --rrd and without a viewer option it writes BAG.rrd next to BAG."
+        ),
+    )
     replay.add_argument("bag", metavar="BAG", help="rosbag2 folder (metadata.yaml + .mcap) or .mcap file")
     replay.add_argument("--rrd", metavar="OUT.rrd", help="write the Rerun recording to this file")
     viewer = replay.add_mutually_exclusive_group()
     viewer.add_argument("--spawn", action="store_true", help="send it to a newly spawned native Rerun viewer")
-    viewer.add_argument("--connect", metavar="ADDR",
-                        help="send it to a running viewer: PORT, HOST:PORT or rerun+http://HOST:PORT/proxy")
-    viewer.add_argument("--web", action="store_true",
-                        help="serve it to the Rerun web viewer on 127.0.0.1 until Ctrl-C")
-    replay.add_argument("--web-port", type=_port, default=DEFAULT_WEB_PORT, metavar="PORT",
-                        help=f"HTTP port of the web viewer (--web; default {DEFAULT_WEB_PORT})")
-    replay.add_argument("--grpc-port", type=_port, default=DEFAULT_GRPC_PORT, metavar="PORT",
-                        help=f"gRPC port the web viewer reads the recording from (--web; default {DEFAULT_GRPC_PORT})")
-    replay.add_argument("--alpha-limit", type=_limit, default=None, metavar="DEG",
-                        help="alpha limit drawn as +-DEG (default: the bag's custom_data alpha_limit_deg, else 10)")
+    viewer.add_argument(
+        "--connect",
+        metavar="ADDR",
+        help="send it to a running viewer: PORT, HOST:PORT or rerun+http://HOST:PORT/proxy",
+    )
+    viewer.add_argument(
+        "--web", action="store_true", help="serve it to the Rerun web viewer on 127.0.0.1 until Ctrl-C"
+    )
+    replay.add_argument(
+        "--web-port",
+        type=_port,
+        default=DEFAULT_WEB_PORT,
+        metavar="PORT",
+        help=f"HTTP port of the web viewer (--web; default {DEFAULT_WEB_PORT})",
+    )
+    replay.add_argument(
+        "--grpc-port",
+        type=_port,
+        default=DEFAULT_GRPC_PORT,
+        metavar="PORT",
+        help=f"gRPC port the web viewer reads the recording from (--web; default {DEFAULT_GRPC_PORT})",
+    )
+    replay.add_argument(
+        "--alpha-limit",
+        type=_limit,
+        default=None,
+        metavar="DEG",
+        help="alpha limit drawn as +-DEG (default: the bag's custom_data alpha_limit_deg, else 10)",
+    )
     replay.set_defaults(handler=cmd_replay)
 
 
 def default_rrd_path(bag: str):
     """BAG.rrd next to BAG (bag folder runs/x/bag -> runs/x/bag.rrd; file a.mcap -> a.rrd)."""
     from pathlib import Path
+
     path = Path(bag)
     return path.with_suffix(".rrd") if path.suffix == ".mcap" else path.parent / f"{path.name}.rrd"
 
@@ -70,9 +97,17 @@ def cmd_replay(args) -> int:
     def serving(url):
         print(f"siad-sim replay: web viewer at {url} (serving on 127.0.0.1; Ctrl-C to stop)", flush=True)
 
-    result = replay_bag(args.bag, rrd_path=rrd, spawn=args.spawn, connect=args.connect, web=args.web,
-                        web_port=args.web_port, grpc_port=args.grpc_port, alpha_limit_deg=args.alpha_limit,
-                        on_serving=serving)
+    result = replay_bag(
+        args.bag,
+        rrd_path=rrd,
+        spawn=args.spawn,
+        connect=args.connect,
+        web=args.web,
+        web_port=args.web_port,
+        grpc_port=args.grpc_port,
+        alpha_limit_deg=args.alpha_limit,
+        on_serving=serving,
+    )
     where = []
     if result.rrd is not None:
         where.append(f"wrote {result.rrd}")
@@ -82,6 +117,8 @@ def cmd_replay(args) -> int:
         where.append(f"sent to {args.connect}")
     if args.web:
         where.append("served to the web viewer (stopped)")
-    print(f"siad-sim replay: {result.alpha_samples} alpha samples from {result.bag}; " + ", ".join(where),
-          flush=True)
+    print(
+        f"siad-sim replay: {result.alpha_samples} alpha samples from {result.bag}; " + ", ".join(where),
+        flush=True,
+    )
     return 0

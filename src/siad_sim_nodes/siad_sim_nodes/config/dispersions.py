@@ -47,13 +47,15 @@ DOMAINS = {
     "damping.cmq_max": (-INF, INF),
 }
 for _ch in ("mach", "alpha"):
-    DOMAINS.update({
-        f"sensors.{_ch}.bias": (-INF, INF),
-        f"sensors.{_ch}.scale_factor_error": (-0.5, 0.5),
-        f"sensors.{_ch}.white_sigma": (0.0, INF),
-        f"sensors.{_ch}.gm_sigma": (0.0, INF),
-        f"sensors.{_ch}.gm_tau_s": (1e-3, INF),
-    })
+    DOMAINS.update(
+        {
+            f"sensors.{_ch}.bias": (-INF, INF),
+            f"sensors.{_ch}.scale_factor_error": (-0.5, 0.5),
+            f"sensors.{_ch}.white_sigma": (0.0, INF),
+            f"sensors.{_ch}.gm_sigma": (0.0, INF),
+            f"sensors.{_ch}.gm_tau_s": (1e-3, INF),
+        }
+    )
 DISTRIBUTIONS = ("normal", "uniform")
 SPEC_KEYS = ("dist", "mean", "sigma", "min", "max")
 
@@ -102,7 +104,7 @@ def _nominal(base, path: str):
 
 def _tree(value, key: str, prefix: str):
     """Walk the nested mapping down to distribution specs; yields (path, spec)."""
-    children = sorted({p[len(prefix):].split(".")[0] for p in DOMAINS if p.startswith(prefix)})
+    children = sorted({p[len(prefix) :].split(".")[0] for p in DOMAINS if p.startswith(prefix)})
     value = mapping(value, key, children)
     for name, item in value.items():
         path = prefix + name
@@ -124,16 +126,20 @@ def parse_distribution(path: str, spec: dict, key: str, base) -> Distribution:
         raise ConfigurationError(f"{key}: min={low:g} > max={high:g}; accepted is min <= max")
     for bound, name in ((low, "min"), (high, "max")):
         if bound is not None and not lo_domain <= bound <= hi_domain:
-            raise ConfigurationError(f"{key}.{name}={bound:g}: outside the accepted range of "
-                                     f"{path}, [{lo_domain:g}, {hi_domain:g}]")
+            raise ConfigurationError(
+                f"{key}.{name}={bound:g}: outside the accepted range of "
+                f"{path}, [{lo_domain:g}, {hi_domain:g}]"
+            )
     if dist == "uniform":
         for name in ("mean", "sigma"):
             if name in spec:
-                raise ConfigurationError(f"{key}.{name}: not a parameter of dist uniform; "
-                                         "accepted are min and max")
+                raise ConfigurationError(
+                    f"{key}.{name}: not a parameter of dist uniform; accepted are min and max"
+                )
         if low is None or high is None:
-            raise ConfigurationError(f"{key}.{'min' if low is None else 'max'}: missing; "
-                                     "dist uniform needs min and max")
+            raise ConfigurationError(
+                f"{key}.{'min' if low is None else 'max'}: missing; dist uniform needs min and max"
+            )
         return Distribution(path, dist, low, high)
     if "sigma" not in spec:
         raise ConfigurationError(f"{key}.sigma: missing; dist normal needs sigma >= 0")
@@ -145,8 +151,10 @@ def parse_distribution(path: str, spec: dict, key: str, base) -> Distribution:
     else:
         mean = _nominal(base, path)
         if mean is None:
-            raise ConfigurationError(f"{key}.mean: missing; {path} has no nominal value "
-                                     "(null), so the normal distribution needs a mean")
+            raise ConfigurationError(
+                f"{key}.mean: missing; {path} has no nominal value "
+                "(null), so the normal distribution needs a mean"
+            )
         mean = float(mean)
     low = lo_domain if low is None else low
     high = hi_domain if high is None else high
@@ -159,6 +167,8 @@ def parse_dispersions(value, base) -> Dispersions:
     """Dispersions from the scenario's `dispersions` mapping (None: no dispersions)."""
     if value is None:
         return Dispersions()
-    items = [parse_distribution(path, spec, f"dispersions.{path}", base)
-             for path, spec in _tree(value, "dispersions", "")]
+    items = [
+        parse_distribution(path, spec, f"dispersions.{path}", base)
+        for path, spec in _tree(value, "dispersions", "")
+    ]
     return Dispersions(tuple(sorted(items, key=lambda d: d.path)))

@@ -37,11 +37,13 @@ class Requirements:
         if self.chute_alpha_max_deg is not None:
             out.append(f"|alpha_true| <= {self.chute_alpha_max_deg:g} deg at the parachute command")
         if self.chute_mach_min is not None:
-            out.append(f"true Mach in [{self.chute_mach_min:g}, {self.chute_mach_max:g}] at the "
-                       "parachute command")
+            out.append(
+                f"true Mach in [{self.chute_mach_min:g}, {self.chute_mach_max:g}] at the parachute command"
+            )
         if self.siad_mach_target is not None:
-            out.append(f"|true Mach - {self.siad_mach_target:g}| <= {self.siad_mach_tolerance:g} at "
-                       "the SIAD command")
+            out.append(
+                f"|true Mach - {self.siad_mach_target:g}| <= {self.siad_mach_tolerance:g} at the SIAD command"
+            )
         return out
 
     def evaluate(self, row: dict) -> list[str]:
@@ -78,9 +80,9 @@ def parse_requirements(value) -> Requirements:
     else:
         kwargs["parachute_commanded"] = False
     if "chute_alpha_max_deg" in data:
-        kwargs["chute_alpha_max_deg"] = number(data["chute_alpha_max_deg"],
-                                               "requirements.chute_alpha_max_deg", 0.0, 90.0,
-                                               low_open=True)
+        kwargs["chute_alpha_max_deg"] = number(
+            data["chute_alpha_max_deg"], "requirements.chute_alpha_max_deg", 0.0, 90.0, low_open=True
+        )
     if "chute_mach_window" in data:
         key = "requirements.chute_mach_window"
         window = mapping(data["chute_mach_window"], key, ("min", "max"))
@@ -97,9 +99,7 @@ def parse_requirements(value) -> Requirements:
         siad = mapping(data["siad_mach"], key, ("target", "tolerance"))
         for name in ("target", "tolerance"):
             if name not in siad:
-                raise ConfigurationError(f"{key}.{name}: missing; accepted is "
-                                         "{target: M, tolerance: DM}")
+                raise ConfigurationError(f"{key}.{name}: missing; accepted is {{target: M, tolerance: DM}}")
         kwargs["siad_mach_target"] = number(siad["target"], f"{key}.target", 0.0, 10.0, low_open=True)
         kwargs["siad_mach_tolerance"] = number(siad["tolerance"], f"{key}.tolerance", 0.0)
     return Requirements(**kwargs)
-

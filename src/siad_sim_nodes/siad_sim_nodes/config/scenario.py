@@ -33,12 +33,25 @@ from pathlib import Path
 import numpy as np
 
 from ..core import CaseConfig, DampingParameterization, EndConditions, InitialState
-from ..errors import ConfigurationError
 from ..core.sensors import CHANNELS, ChannelConfig, FaultWindow, SensorConfig
+from ..errors import ConfigurationError
 from ..flight_software import POLICIES, DeployLogicParameters
 
-TOP_LEVEL = ("seed", "name", "description", "siad", "damping", "initial", "atmosphere", "rates",
-             "sensors", "deploy_logic", "end", "requirements", "dispersions")
+TOP_LEVEL = (
+    "seed",
+    "name",
+    "description",
+    "siad",
+    "damping",
+    "initial",
+    "atmosphere",
+    "rates",
+    "sensors",
+    "deploy_logic",
+    "end",
+    "requirements",
+    "dispersions",
+)
 SIAD_KEYS = ("type", "inflation_duration_s")
 SIAD_TYPES = ("isotensoid", "tension_cone", "none")
 DAMPING_KEYS = tuple(f.name for f in fields(DampingParameterization))
@@ -48,20 +61,23 @@ RATES_KEYS = ("physics_hz", "deploy_logic_hz")
 SENSOR_KEYS = CHANNELS + ("faults",)
 CHANNEL_KEYS = tuple(f.name for f in fields(ChannelConfig))
 FAULT_KEYS = ("kind", "channel", "start_s", "end_s", "bias")
-LOGIC_KEYS = tuple(f.name for f in fields(DeployLogicParameters)
-                   if f.name not in ("logic_rate_hz", "physics_dt"))
+LOGIC_KEYS = tuple(
+    f.name for f in fields(DeployLogicParameters) if f.name not in ("logic_rate_hz", "physics_dt")
+)
 END_KEYS = ("mach_floor", "min_altitude", "max_time", "chute_margin_s")
 
 
 # --- small strict readers ------------------------------------------------------------------------
+
 
 def mapping(value, key: str, allowed) -> dict:
     """value as a dict whose keys are all in allowed; ConfigurationError naming the key otherwise."""
     if value is None:
         return {}
     if not isinstance(value, dict):
-        raise ConfigurationError(f"{key}: accepted is a mapping with keys {', '.join(allowed)}; "
-                                 f"got {type(value).__name__}")
+        raise ConfigurationError(
+            f"{key}: accepted is a mapping with keys {', '.join(allowed)}; got {type(value).__name__}"
+        )
     for name in value:
         if name not in allowed:
             where = f"{key}.{name}" if key else str(name)
@@ -73,8 +89,9 @@ def number(value, key: str, low=None, high=None, low_open=False, nullable=False)
     if value is None and nullable:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigurationError(f"{key}={value!r}: accepted is a finite number"
-                                 + (" or null" if nullable else ""))
+        raise ConfigurationError(
+            f"{key}={value!r}: accepted is a finite number" + (" or null" if nullable else "")
+        )
     if low is not None and (value <= low if low_open else value < low):
         raise ConfigurationError(f"{key}={value!r}: accepted is a number {'>' if low_open else '>='} {low:g}")
     if high is not None and value > high:
@@ -92,8 +109,9 @@ def integer(value, key: str, low=None, high=None) -> int:
 
 def text(value, key: str, choices=None) -> str:
     if not isinstance(value, str):
-        raise ConfigurationError(f"{key}={value!r}: accepted is a string"
-                                 + (f", one of {', '.join(choices)}" if choices else ""))
+        raise ConfigurationError(
+            f"{key}={value!r}: accepted is a string" + (f", one of {', '.join(choices)}" if choices else "")
+        )
     if choices is not None and value not in choices:
         raise ConfigurationError(f"{key}={value!r}: accepted are {', '.join(choices)}")
     return value
@@ -101,6 +119,7 @@ def text(value, key: str, choices=None) -> str:
 
 def read_yaml(path: Path, what: str):
     import yaml
+
     try:
         with open(path) as handle:
             return yaml.safe_load(handle)
@@ -143,6 +162,7 @@ def _core(section: str, build):
 
 # --- the resolved run ------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class RunSpec:
     """Everything one run needs, fully resolved (no dispersions left)."""
@@ -170,17 +190,32 @@ class RunSpec:
             "siad": {"type": c.siad or "none", "inflation_duration_s": c.inflation_duration},
             "damping": {k: getattr(c.damping, k) for k in DAMPING_KEYS},
             "initial": {k: getattr(c.initial, k) for k in INITIAL_KEYS},
-            "atmosphere": {"model": c.atmosphere, "table": c.atmosphere_table,
-                           "density_scale": c.density_scale},
+            "atmosphere": {
+                "model": c.atmosphere,
+                "table": c.atmosphere_table,
+                "density_scale": c.density_scale,
+            },
             "rates": {"physics_hz": 1.0 / c.dt, "deploy_logic_hz": d.logic_rate_hz},
             "sensors": {
                 **{ch: {k: getattr(getattr(s, ch), k) for k in CHANNEL_KEYS} for ch in CHANNELS},
-                "faults": [{"kind": f.kind, "channel": f.channel, "start_s": f.start_s,
-                            "end_s": f.end_s, "bias": f.bias} for f in s.faults],
+                "faults": [
+                    {
+                        "kind": f.kind,
+                        "channel": f.channel,
+                        "start_s": f.start_s,
+                        "end_s": f.end_s,
+                        "bias": f.bias,
+                    }
+                    for f in s.faults
+                ],
             },
             "deploy_logic": logic,
-            "end": {"mach_floor": c.end.mach_floor, "min_altitude": c.end.min_altitude,
-                    "max_time": c.end.max_time, "chute_margin_s": self.chute_margin_s},
+            "end": {
+                "mach_floor": c.end.mach_floor,
+                "min_altitude": c.end.min_altitude,
+                "max_time": c.end.max_time,
+                "chute_margin_s": self.chute_margin_s,
+            },
         }
 
 
@@ -242,8 +277,9 @@ def apply_values(spec: RunSpec, values: dict) -> RunSpec:
             for rest, value in by_section["sensors"].items():
                 channel, _, name = rest.partition(".")
                 channels.setdefault(channel, {})[name] = value
-            sensors = replace(sensors, **{ch: replace(getattr(sensors, ch), **kw)
-                                          for ch, kw in channels.items()})
+            sensors = replace(
+                sensors, **{ch: replace(getattr(sensors, ch), **kw) for ch, kw in channels.items()}
+            )
     except ConfigurationError as exc:
         raise ConfigurationError(f"dispersions: a drawn value is not accepted: {exc}") from None
     return replace(spec, case=case, sensors=sensors)
@@ -251,24 +287,31 @@ def apply_values(spec: RunSpec, values: dict) -> RunSpec:
 
 # --- loading ---------------------------------------------------------------------------------------
 
+
 def load_scenario(path) -> Scenario:
     """Read and validate a scenario file (see the module docstring)."""
     path = Path(path)
     data = read_yaml(path, "scenario")
     if not isinstance(data, dict):
-        raise ConfigurationError(f"scenario {path}: accepted is a YAML mapping with keys "
-                                 f"{', '.join(TOP_LEVEL)}")
+        raise ConfigurationError(
+            f"scenario {path}: accepted is a YAML mapping with keys {', '.join(TOP_LEVEL)}"
+        )
     return scenario_from_dict(data, base_dir=path.parent, name=path.stem, path=str(path))
 
 
-def scenario_from_dict(data: dict, base_dir=".", name: str = "scenario", path: str | None = None,
-                       require_requirements: bool = False) -> Scenario:
+def scenario_from_dict(
+    data: dict,
+    base_dir=".",
+    name: str = "scenario",
+    path: str | None = None,
+    require_requirements: bool = False,
+) -> Scenario:
     from .dispersions import parse_dispersions
     from .requirements import parse_requirements
 
     base_dir = Path(base_dir)
     data = mapping(data, "", TOP_LEVEL)
-    seed = integer(data.get("seed", 0), "seed", 0, 2 ** 63 - 1)
+    seed = integer(data.get("seed", 0), "seed", 0, 2**63 - 1)
     name = text(data.get("name", name), "name")
     description = text(data.get("description", ""), "description")
 
@@ -281,8 +324,7 @@ def scenario_from_dict(data: dict, base_dir=".", name: str = "scenario", path: s
     inflation = number(siad.get("inflation_duration_s", 1.0), "siad.inflation_duration_s", 0.0, 30.0)
 
     damping_map = mapping(data.get("damping"), "damping", DAMPING_KEYS)
-    damping_values = {k: number(v, f"damping.{k}", nullable=(k == "cmq_max"))
-                      for k, v in damping_map.items()}
+    damping_values = {k: number(v, f"damping.{k}", nullable=(k == "cmq_max")) for k, v in damping_map.items()}
     damping = _core("damping", lambda: DampingParameterization(**damping_values))
 
     initial_map = mapping(data.get("initial"), "initial", INITIAL_KEYS)
@@ -295,27 +337,42 @@ def scenario_from_dict(data: dict, base_dir=".", name: str = "scenario", path: s
         table = text(table, "atmosphere.table")
         table = str(base_dir / table) if not Path(table).is_absolute() else table
     if model == "tabulated" and table is None:
-        raise ConfigurationError("atmosphere.table: missing; accepted is the path of a CSV profile "
-                                 "when atmosphere.model is tabulated")
-    density_scale = number(atmosphere.get("density_scale", 1.0), "atmosphere.density_scale",
-                           0.0, 10.0, low_open=True)
+        raise ConfigurationError(
+            "atmosphere.table: missing; accepted is the path of a CSV profile "
+            "when atmosphere.model is tabulated"
+        )
+    density_scale = number(
+        atmosphere.get("density_scale", 1.0), "atmosphere.density_scale", 0.0, 10.0, low_open=True
+    )
 
     rates = mapping(data.get("rates"), "rates", RATES_KEYS)
     physics_hz = number(rates.get("physics_hz", 100.0), "rates.physics_hz", 1.0, 10_000.0)
     dt = 1.0 / physics_hz
-    logic_hz = number(rates.get("deploy_logic_hz", 20.0), "rates.deploy_logic_hz", 0.0, physics_hz,
-                      low_open=True)
+    logic_hz = number(
+        rates.get("deploy_logic_hz", 20.0), "rates.deploy_logic_hz", 0.0, physics_hz, low_open=True
+    )
 
     end = mapping(data.get("end"), "end", END_KEYS)
-    end_values = {k: number(end[k], f"end.{k}") for k in ("mach_floor", "min_altitude", "max_time")
-                  if k in end}
+    end_values = {
+        k: number(end[k], f"end.{k}") for k in ("mach_floor", "min_altitude", "max_time") if k in end
+    }
     end_conditions = _core("end", lambda: EndConditions(**end_values))
     margin = number(end.get("chute_margin_s", 1.0), "end.chute_margin_s", 0.0, 60.0)
 
-    case = _core("scenario", lambda: CaseConfig(
-        siad=None if siad_type == "none" else siad_type, damping=damping, initial=initial, dt=dt,
-        inflation_duration=inflation, end=end_conditions, atmosphere=model, atmosphere_table=table,
-        density_scale=density_scale))
+    case = _core(
+        "scenario",
+        lambda: CaseConfig(
+            siad=None if siad_type == "none" else siad_type,
+            damping=damping,
+            initial=initial,
+            dt=dt,
+            inflation_duration=inflation,
+            end=end_conditions,
+            atmosphere=model,
+            atmosphere_table=table,
+            density_scale=density_scale,
+        ),
+    )
 
     sensors = parse_sensors(data.get("sensors"), dt, seed)
 
@@ -338,14 +395,23 @@ def scenario_from_dict(data: dict, base_dir=".", name: str = "scenario", path: s
     sources = {}
     req_value, sources["requirements"] = section_or_file(data.get("requirements"), "requirements", base_dir)
     if require_requirements and req_value is None:
-        raise ConfigurationError("requirements: missing; a campaign needs a requirements section "
-                                 "(inline or a file name)")
+        raise ConfigurationError(
+            "requirements: missing; a campaign needs a requirements section (inline or a file name)"
+        )
     requirements = parse_requirements(req_value) if req_value is not None else None
     disp_value, sources["dispersions"] = section_or_file(data.get("dispersions"), "dispersions", base_dir)
     base = RunSpec(0, case, sensors, deploy, margin, {}, name)
     dispersions = parse_dispersions(disp_value, base)
-    return Scenario(name, description, seed, base, requirements, dispersions, path,
-                    {k: v for k, v in sources.items() if v})
+    return Scenario(
+        name,
+        description,
+        seed,
+        base,
+        requirements,
+        dispersions,
+        path,
+        {k: v for k, v in sources.items() if v},
+    )
 
 
 def parse_sensors(value, dt: float, seed: int) -> SensorConfig:
@@ -356,21 +422,27 @@ def parse_sensors(value, dt: float, seed: int) -> SensorConfig:
         channels[ch] = ChannelConfig(**{k: number(v, f"sensors.{ch}.{k}") for k, v in values.items()})
     faults_value = sensors.get("faults") or []
     if not isinstance(faults_value, list):
-        raise ConfigurationError("sensors.faults: accepted is a list of fault windows "
-                                 f"({', '.join(FAULT_KEYS)})")
+        raise ConfigurationError(
+            f"sensors.faults: accepted is a list of fault windows ({', '.join(FAULT_KEYS)})"
+        )
     faults = []
     for i, item in enumerate(faults_value):
         key = f"sensors.faults[{i}]"
         item = mapping(item, key, FAULT_KEYS)
         for required in ("kind", "channel", "start_s"):
             if required not in item:
-                raise ConfigurationError(f"{key}.{required}: missing; a fault needs kind, channel "
-                                         "and start_s")
-        faults.append(FaultWindow(
-            text(item["kind"], f"{key}.kind"), text(item["channel"], f"{key}.channel"),
-            number(item["start_s"], f"{key}.start_s"),
-            number(item.get("end_s"), f"{key}.end_s", nullable=True),
-            number(item.get("bias", 0.0), f"{key}.bias")))
+                raise ConfigurationError(
+                    f"{key}.{required}: missing; a fault needs kind, channel and start_s"
+                )
+        faults.append(
+            FaultWindow(
+                text(item["kind"], f"{key}.kind"),
+                text(item["channel"], f"{key}.channel"),
+                number(item["start_s"], f"{key}.start_s"),
+                number(item.get("end_s"), f"{key}.end_s", nullable=True),
+                number(item.get("bias", 0.0), f"{key}.bias"),
+            )
+        )
     return SensorConfig(channels["mach"], channels["alpha"], tuple(faults), dt, seed)
 
 
@@ -382,7 +454,8 @@ def check_timing(sensors: SensorConfig, deploy: DeployLogicParameters) -> None:
             raise ConfigurationError(
                 f"deploy_logic.staleness_limit_s={deploy.staleness_limit_s!r}: accepted is more than "
                 f"the sensors.{ch} output period plus one logic period ({gap:g} s), or a healthy "
-                "sensor would be declared stale")
+                "sensor would be declared stale"
+            )
 
 
 def default_scenario() -> Scenario:

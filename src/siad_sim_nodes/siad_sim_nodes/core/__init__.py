@@ -6,11 +6,20 @@ blending), trajectory (Eqs. 1-3), pitch (Eqs. 4-9), metrics, simulation (one
 case end to end) and validation (Cauchy-Euler, Eqs. 10-14).
 """
 
-from .damping import DampingParameterization
 from ..errors import ConfigurationError, IntegrationError, SiadSimError, TableError
+from .damping import DampingParameterization
 from .simulation import CaseConfig, CaseResult, InitialState, run_case
 from .trajectory import EndConditions
 
-__all__ = ["CaseConfig", "CaseResult", "ConfigurationError", "DampingParameterization",
-           "EndConditions", "InitialState", "IntegrationError", "SiadSimError", "TableError",
-           "run_case"]
+__all__ = [
+    "CaseConfig",
+    "CaseResult",
+    "ConfigurationError",
+    "DampingParameterization",
+    "EndConditions",
+    "InitialState",
+    "IntegrationError",
+    "SiadSimError",
+    "TableError",
+    "run_case",
+]

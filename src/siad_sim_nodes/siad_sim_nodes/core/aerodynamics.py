@@ -44,14 +44,17 @@ def cp_max(mach: float, gamma: float = GAMMA) -> float:
     if mach < 1.0:
         p0_over_p = (1.0 + 0.5 * (gamma - 1.0) * m2) ** (gamma / (gamma - 1.0))
     else:
-        p0_over_p = (((gamma + 1.0) ** 2 * m2 / (4.0 * gamma * m2 - 2.0 * (gamma - 1.0)))
-                     ** (gamma / (gamma - 1.0))
-                     * (1.0 - gamma + 2.0 * gamma * m2) / (gamma + 1.0))
+        p0_over_p = (
+            ((gamma + 1.0) ** 2 * m2 / (4.0 * gamma * m2 - 2.0 * (gamma - 1.0))) ** (gamma / (gamma - 1.0))
+            * (1.0 - gamma + 2.0 * gamma * m2)
+            / (gamma + 1.0)
+        )
     return 2.0 / (gamma * m2) * (p0_over_p - 1.0)
 
 
-def newtonian_sphere_cone(cp_stagnation: float, half_angle_deg: float, bluntness: float,
-                          alpha: float) -> tuple[float, float]:
+def newtonian_sphere_cone(
+    cp_stagnation: float, half_angle_deg: float, bluntness: float, alpha: float
+) -> tuple[float, float]:
     """Modified Newtonian (C_A, C_N) of a blunted cone at angle of attack alpha (rad).
 
     half_angle_deg: cone half-angle, deg; bluntness: r_nose / r_base, 1.
@@ -62,14 +65,17 @@ def newtonian_sphere_cone(cp_stagnation: float, half_angle_deg: float, bluntness
     sd, cd = math.sin(d), math.cos(d)
     sa, ca = math.sin(alpha), math.cos(alpha)
     k = 0.5 * cp_stagnation
-    c_a = k * (e2 * ((1.0 - sd ** 4) * ca ** 2 + 0.5 * cd ** 4 * sa ** 2)
-               + (1.0 - e2 * cd ** 2) * (2.0 * sd ** 2 * ca ** 2 + cd ** 2 * sa ** 2))
-    c_n = k * (0.5 * e2 * cd ** 4 + (1.0 - e2 * cd ** 2) * cd ** 2) * math.sin(2.0 * alpha)
+    c_a = k * (
+        e2 * ((1.0 - sd**4) * ca**2 + 0.5 * cd**4 * sa**2)
+        + (1.0 - e2 * cd**2) * (2.0 * sd**2 * ca**2 + cd**2 * sa**2)
+    )
+    c_n = k * (0.5 * e2 * cd**4 + (1.0 - e2 * cd**2) * cd**2) * math.sin(2.0 * alpha)
     return c_a, c_n
 
 
-def newtonian_lift_drag_slopes(mach: float, half_angle_deg: float = 70.0,
-                               bluntness: float = 0.5) -> tuple[float, float]:
+def newtonian_lift_drag_slopes(
+    mach: float, half_angle_deg: float = 70.0, bluntness: float = 0.5
+) -> tuple[float, float]:
     """Zero-alpha C_D and lift slope C_L_alpha (1/rad) of a sphere-cone, modified Newtonian.
 
     C_L_alpha = dC_N/dalpha - C_A at alpha = 0, from the closed forms above.
@@ -79,7 +85,7 @@ def newtonian_lift_drag_slopes(mach: float, half_angle_deg: float = 70.0,
     d = math.radians(half_angle_deg)
     e2 = bluntness * bluntness
     cd = math.cos(d)
-    c_n_alpha = cpm * (0.5 * e2 * cd ** 4 + (1.0 - e2 * cd ** 2) * cd ** 2)
+    c_n_alpha = cpm * (0.5 * e2 * cd**4 + (1.0 - e2 * cd**2) * cd**2)
     return c_a0, c_n_alpha - c_a0
 
 
@@ -102,16 +108,15 @@ class StaticAeroTable:
         self._scalar = ScalarInterpolator(self._mach, (self._cd, self._cl, self._cm))
 
     @classmethod
-    def from_file(cls, file_name: str) -> "StaticAeroTable":
+    def from_file(cls, file_name: str) -> StaticAeroTable:
         """Load siad_sim_nodes/data/<file_name>."""
         return cls(load_mach_table(str(data_path(file_name)), STATIC_COLUMNS))
 
     @classmethod
-    def constant(cls, cd: float, cl_alpha: float, cm_alpha: float) -> "StaticAeroTable":
+    def constant(cls, cd: float, cl_alpha: float, cm_alpha: float) -> StaticAeroTable:
         """Mach-independent coefficients (validation problems)."""
         mach = np.array([0.0, 100.0])
-        values = {"cd": np.full(2, cd), "cl_alpha": np.full(2, cl_alpha),
-                  "cm_alpha": np.full(2, cm_alpha)}
+        values = {"cd": np.full(2, cd), "cl_alpha": np.full(2, cl_alpha), "cm_alpha": np.full(2, cm_alpha)}
         return cls(MachTable("constant", mach, values, {}))
 
     def __call__(self, mach: float) -> StaticCoefficients:
@@ -123,5 +128,8 @@ class StaticAeroTable:
 
     def arrays(self, mach):
         """(cd, cl_alpha, cm_alpha) at mach; works on floats and numpy arrays."""
-        return (np.interp(mach, self._mach, self._cd), np.interp(mach, self._mach, self._cl),
-                np.interp(mach, self._mach, self._cm))
+        return (
+            np.interp(mach, self._mach, self._cd),
+            np.interp(mach, self._mach, self._cl),
+            np.interp(mach, self._mach, self._cm),
+        )

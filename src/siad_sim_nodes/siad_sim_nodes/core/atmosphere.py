@@ -95,8 +95,16 @@ class TabulatedAtmosphere:
 
     name = "tabulated"
 
-    def __init__(self, altitude, temperature, pressure, density, density_scale: float = 1.0,
-                 source: str = "user table", extrapolation_margin: float = 0.0):
+    def __init__(
+        self,
+        altitude,
+        temperature,
+        pressure,
+        density,
+        density_scale: float = 1.0,
+        source: str = "user table",
+        extrapolation_margin: float = 0.0,
+    ):
         h = np.asarray(altitude, dtype=float)
         arrays = [np.asarray(a, dtype=float) for a in (temperature, pressure, density)]
         if h.ndim != 1 or h.size < 2 or any(a.shape != h.shape for a in arrays):
@@ -104,9 +112,7 @@ class TabulatedAtmosphere:
                 f"atmosphere table {source}: needs at least two rows of h, T, p, rho of equal length"
             )
         if not np.all(np.diff(h) > 0):
-            raise ConfigurationError(
-                f"atmosphere table {source}: altitude must be strictly increasing"
-            )
+            raise ConfigurationError(f"atmosphere table {source}: altitude must be strictly increasing")
         if any(not np.all(a > 0) for a in arrays):
             raise ConfigurationError(f"atmosphere table {source}: T, p and rho must be > 0")
         if not (math.isfinite(density_scale) and density_scale > 0.0):
@@ -122,13 +128,19 @@ class TabulatedAtmosphere:
         self.extrapolation_margin = float(extrapolation_margin)
 
     @classmethod
-    def from_csv(cls, path: str | Path, density_scale: float = 1.0) -> "TabulatedAtmosphere":
+    def from_csv(cls, path: str | Path, density_scale: float = 1.0) -> TabulatedAtmosphere:
         """Load a profile CSV with columns altitude_m, temperature_K, pressure_Pa, density_kg_m3."""
-        table = read_table(path, required_columns=(
-            "altitude_m", "temperature_K", "pressure_Pa", "density_kg_m3"))
-        return cls(table.column("altitude_m"), table.column("temperature_K"),
-                   table.column("pressure_Pa"), table.column("density_kg_m3"),
-                   density_scale=density_scale, source=str(path))
+        table = read_table(
+            path, required_columns=("altitude_m", "temperature_K", "pressure_Pa", "density_kg_m3")
+        )
+        return cls(
+            table.column("altitude_m"),
+            table.column("temperature_K"),
+            table.column("pressure_Pa"),
+            table.column("density_kg_m3"),
+            density_scale=density_scale,
+            source=str(path),
+        )
 
     def __call__(self, altitude: float) -> AtmosphereSample:
         """Atmospheric state at altitude (m)."""
@@ -154,8 +166,9 @@ class ConstantAtmosphere:
             raise ConfigurationError(f"density={density!r}: accepted is a finite number > 0 kg/m^3")
         if not (math.isfinite(temperature) and temperature > 0.0):
             raise ConfigurationError(f"temperature={temperature!r}: accepted is a number > 0 K")
-        self._sample = AtmosphereSample(temperature, density * GAS_CONSTANT * temperature,
-                                        density, speed_of_sound(temperature))
+        self._sample = AtmosphereSample(
+            temperature, density * GAS_CONSTANT * temperature, density, speed_of_sound(temperature)
+        )
 
     def __call__(self, altitude: float) -> AtmosphereSample:
         return self._sample

@@ -59,20 +59,27 @@ class DampingParameterization:
         checks = {
             "cmq_max": (self.cmq_max is None or (math.isfinite(self.cmq_max)), "a finite number"),
             "scale": (math.isfinite(self.scale) and 0.0 <= self.scale <= 10.0, "a number in [0, 10]"),
-            "delta_mach": (math.isfinite(self.delta_mach) and -3.0 <= self.delta_mach <= 3.0,
-                           "a number in [-3, 3]"),
-            "delta_alpha_deg": (math.isfinite(self.delta_alpha_deg)
-                                and 0.0 <= self.delta_alpha_deg <= 20.0, "a number in [0, 20] deg"),
+            "delta_mach": (
+                math.isfinite(self.delta_mach) and -3.0 <= self.delta_mach <= 3.0,
+                "a number in [-3, 3]",
+            ),
+            "delta_alpha_deg": (
+                math.isfinite(self.delta_alpha_deg) and 0.0 <= self.delta_alpha_deg <= 20.0,
+                "a number in [0, 20] deg",
+            ),
         }
         for name, (ok, accepted) in checks.items():
             if not ok:
-                raise ConfigurationError(
-                    f"damping.{name}={getattr(self, name)!r}: accepted is {accepted}")
+                raise ConfigurationError(f"damping.{name}={getattr(self, name)!r}: accepted is {accepted}")
 
     @property
     def is_nominal(self) -> bool:
-        return (self.cmq_max is None and self.scale == 1.0 and self.delta_mach == 0.0
-                and self.delta_alpha_deg == 0.0)
+        return (
+            self.cmq_max is None
+            and self.scale == 1.0
+            and self.delta_mach == 0.0
+            and self.delta_alpha_deg == 0.0
+        )
 
 
 class PitchDampingModel:
@@ -85,13 +92,13 @@ class PitchDampingModel:
     """
 
     def __init__(self, table: GridTable | None = None):
-        self.table = table if table is not None else load_grid_table(
-            str(data_path(CMQ_TABLE_FILE)), "cmq")
+        self.table = table if table is not None else load_grid_table(str(data_path(CMQ_TABLE_FILE)), "cmq")
         alpha = self.table.alpha_deg
         steps = np.diff(alpha)
         if alpha[0] != 0.0 or not np.allclose(steps, steps[0], rtol=0, atol=1e-9):
             raise ConfigurationError(
-                f"table {self.table.path}: alpha_deg must start at 0 and be uniformly spaced")
+                f"table {self.table.path}: alpha_deg must start at 0 and be uniformly spaced"
+            )
         self.alpha_grid_deg = alpha
         self.alpha_step_deg = float(steps[0])
         self._mach = self.table.mach
@@ -99,10 +106,13 @@ class PitchDampingModel:
         self._values = self.table.values
 
     @classmethod
-    def constant(cls, cmq: float) -> "PitchDampingModel":
+    def constant(cls, cmq: float) -> PitchDampingModel:
         """C_mq independent of Mach and alpha (validation problems)."""
-        return cls(GridTable("constant", np.array([0.0, 100.0]), np.array([0.0, 90.0]),
-                             np.full((2, 2), float(cmq)), {}))
+        return cls(
+            GridTable(
+                "constant", np.array([0.0, 100.0]), np.array([0.0, 90.0]), np.full((2, 2), float(cmq)), {}
+            )
+        )
 
     def aeroshell_slices(self, mach) -> np.ndarray:
         """C_mq of the aeroshell on the alpha grid, one row per Mach number (1)."""

@@ -51,8 +51,11 @@ def pitch_terms(density, velocity, aero) -> PitchTerms:
     """Eq. (6) coefficients from the air data and an AeroState (or AeroArrays: arrays out)."""
     s, d, m, iyy = aero.reference_area, aero.reference_diameter, aero.mass, aero.iyy
     k = density * velocity * s / (2.0 * m)
-    return PitchTerms(heave=-k * aero.cl_alpha, damping=k * m * d * d / (2.0 * iyy),
-                      stiffness=-(density * velocity * velocity * s * d / (2.0 * iyy)) * aero.cm_alpha)
+    return PitchTerms(
+        heave=-k * aero.cl_alpha,
+        damping=k * m * d * d / (2.0 * iyy),
+        stiffness=-(density * velocity * velocity * s * d / (2.0 * iyy)) * aero.cm_alpha,
+    )
 
 
 @dataclass
@@ -78,9 +81,15 @@ class PitchNodes:
     @classmethod
     def from_terms(cls, t0, dt, terms: PitchTerms, slices, alpha_step_deg):
         """Nodes from PitchTerms whose fields are sequences over the nodes."""
-        return cls(t0, dt, [float(v) for v in terms.heave], [float(v) for v in terms.damping],
-                   [float(v) for v in terms.stiffness], np.asarray(slices, dtype=float),
-                   alpha_step_deg)
+        return cls(
+            t0,
+            dt,
+            [float(v) for v in terms.heave],
+            [float(v) for v in terms.damping],
+            [float(v) for v in terms.stiffness],
+            np.asarray(slices, dtype=float),
+            alpha_step_deg,
+        )
 
     def right_hand_side(self):
         """f(t, x) of Eq. (9), the solve_ivp form of scalar_right_hand_side."""
@@ -149,10 +158,17 @@ def _crossing_events(threshold):
     return [up, down]
 
 
-def integrate_pitch(nodes: PitchNodes, alpha0: float, alpha_dot0: float,
-                    threshold_deg: float = 10.0, t_start: float | None = None,
-                    t_stop: float | None = None, rtol: float = RTOL, atol: float = ATOL,
-                    sample: bool = True) -> PitchSolution:
+def integrate_pitch(
+    nodes: PitchNodes,
+    alpha0: float,
+    alpha_dot0: float,
+    threshold_deg: float = 10.0,
+    t_start: float | None = None,
+    t_stop: float | None = None,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+    sample: bool = True,
+) -> PitchSolution:
     """Integrate Eq. (9) over the nodes with RK45; sample alpha at the node times.
 
     The first crossing of |alpha| = threshold_deg is located exactly by the
@@ -170,14 +186,24 @@ def integrate_pitch(nodes: PitchNodes, alpha0: float, alpha_dot0: float,
         times[0], times[-1] = max(times[0], t_start), min(times[-1], t_stop)
     events = _crossing_events(threshold)
     try:
-        result = solve_ivp(nodes.right_hand_side(), (t_start, t_stop), [alpha0, alpha_dot0],
-                           method="RK45", rtol=rtol, atol=atol, t_eval=times, events=events)
+        result = solve_ivp(
+            nodes.right_hand_side(),
+            (t_start, t_stop),
+            [alpha0, alpha_dot0],
+            method="RK45",
+            rtol=rtol,
+            atol=atol,
+            t_eval=times,
+            events=events,
+        )
     except (ValueError, ArithmeticError) as exc:
-        raise IntegrationError(f"pitch integration failed between t={t_start:.3f} s and "
-                               f"t={t_stop:.3f} s: {exc}") from None
+        raise IntegrationError(
+            f"pitch integration failed between t={t_start:.3f} s and t={t_stop:.3f} s: {exc}"
+        ) from None
     if result.status != 0 or not np.all(np.isfinite(result.y)):
-        raise IntegrationError(f"pitch integration failed between t={t_start:.3f} s and "
-                               f"t={t_stop:.3f} s: {result.message}")
+        raise IntegrationError(
+            f"pitch integration failed between t={t_start:.3f} s and t={t_stop:.3f} s: {result.message}"
+        )
     crossings = [float(ev[0]) for ev in result.t_events if len(ev)]
     if abs(alpha0) >= threshold:  # already beyond the limit at the start
         crossing = t_start
@@ -218,9 +244,11 @@ class PitchSegmentIntegrator:
     inside the interval with the dense output.
     """
 
-    def __init__(self, alpha_step_deg: float, threshold_deg: float = 10.0,
-                 rtol: float = RTOL, atol: float = ATOL):
+    def __init__(
+        self, alpha_step_deg: float, threshold_deg: float = 10.0, rtol: float = RTOL, atol: float = ATOL
+    ):
         from .rk45 import DormandPrince2
+
         self.alpha_step_deg = alpha_step_deg
         self.threshold = threshold_deg * DEG
         self._solver = DormandPrince2(rtol, atol)
@@ -232,22 +260,39 @@ class PitchSegmentIntegrator:
     def evaluations(self) -> int:
         return self._solver.evaluations
 
-    def advance(self, t0: float, t1: float, alpha: float, alpha_dot: float,
-                terms0: PitchTerms, cmq0, terms1: PitchTerms, cmq1):
+    def advance(
+        self,
+        t0: float,
+        t1: float,
+        alpha: float,
+        alpha_dot: float,
+        terms0: PitchTerms,
+        cmq0,
+        terms1: PitchTerms,
+        cmq1,
+    ):
         """(alpha, alpha_dot, first crossing time in (t0, t1] or None) at t1."""
         from .rk45 import StepFailure
-        nodes = PitchNodes(t0, t1 - t0, [terms0.heave, terms1.heave],
-                           [terms0.damping, terms1.damping],
-                           [terms0.stiffness, terms1.stiffness],
-                           np.vstack([cmq0, cmq1]), self.alpha_step_deg)
+
+        nodes = PitchNodes(
+            t0,
+            t1 - t0,
+            [terms0.heave, terms1.heave],
+            [terms0.damping, terms1.damping],
+            [terms0.stiffness, terms1.stiffness],
+            np.vstack([cmq0, cmq1]),
+            self.alpha_step_deg,
+        )
         try:
             # Only the first crossing is wanted: stop looking once it is found.
             events = () if self.crossed else self._events
-            a, r, crossings = self._solver.advance(nodes.scalar_right_hand_side(), t0, t1,
-                                                   alpha, alpha_dot, events)
+            a, r, crossings = self._solver.advance(
+                nodes.scalar_right_hand_side(), t0, t1, alpha, alpha_dot, events
+            )
         except (StepFailure, ValueError, ArithmeticError) as exc:  # NaN coefficients included
-            raise IntegrationError(f"pitch integration failed between t={t0:.3f} s and "
-                                   f"t={t1:.3f} s: {exc}") from None
+            raise IntegrationError(
+                f"pitch integration failed between t={t0:.3f} s and t={t1:.3f} s: {exc}"
+            ) from None
         if crossings:
             self.crossed = True
             return a, r, min(crossings)

@@ -92,14 +92,22 @@ class DormandPrince2:
                 if h < min_step:
                     raise StepFailure(f"step size underflow at t={t!r}")
                 k20, k21 = f(t + C2 * h, y0 + h * A21 * k10, y1 + h * A21 * k11)
-                k30, k31 = f(t + C3 * h, y0 + h * (A31 * k10 + A32 * k20),
-                             y1 + h * (A31 * k11 + A32 * k21))
-                k40, k41 = f(t + C4 * h, y0 + h * (A41 * k10 + A42 * k20 + A43 * k30),
-                             y1 + h * (A41 * k11 + A42 * k21 + A43 * k31))
-                k50, k51 = f(t + C5 * h, y0 + h * (A51 * k10 + A52 * k20 + A53 * k30 + A54 * k40),
-                             y1 + h * (A51 * k11 + A52 * k21 + A53 * k31 + A54 * k41))
-                k60, k61 = f(t + h, y0 + h * (A61 * k10 + A62 * k20 + A63 * k30 + A64 * k40 + A65 * k50),
-                             y1 + h * (A61 * k11 + A62 * k21 + A63 * k31 + A64 * k41 + A65 * k51))
+                k30, k31 = f(t + C3 * h, y0 + h * (A31 * k10 + A32 * k20), y1 + h * (A31 * k11 + A32 * k21))
+                k40, k41 = f(
+                    t + C4 * h,
+                    y0 + h * (A41 * k10 + A42 * k20 + A43 * k30),
+                    y1 + h * (A41 * k11 + A42 * k21 + A43 * k31),
+                )
+                k50, k51 = f(
+                    t + C5 * h,
+                    y0 + h * (A51 * k10 + A52 * k20 + A53 * k30 + A54 * k40),
+                    y1 + h * (A51 * k11 + A52 * k21 + A53 * k31 + A54 * k41),
+                )
+                k60, k61 = f(
+                    t + h,
+                    y0 + h * (A61 * k10 + A62 * k20 + A63 * k30 + A64 * k40 + A65 * k50),
+                    y1 + h * (A61 * k11 + A62 * k21 + A63 * k31 + A64 * k41 + A65 * k51),
+                )
                 n0 = y0 + h * (B1 * k10 + B3 * k30 + B4 * k40 + B5 * k50 + B6 * k60)
                 n1 = y1 + h * (B1 * k11 + B3 * k31 + B4 * k41 + B5 * k51 + B6 * k61)
                 t_new = t + h
@@ -113,22 +121,29 @@ class DormandPrince2:
                 if not math.isfinite(err):
                     raise StepFailure(f"non-finite state at t={t!r}")
                 if err < 1.0:
-                    factor = MAX_FACTOR if err == 0 else min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                    factor = MAX_FACTOR if err == 0 else min(MAX_FACTOR, SAFETY * err**ERROR_EXPONENT)
                     if rejected:
                         factor = min(1.0, factor)
                     step_h = h
                     self.h = h * factor
                     rejected = False
                     break
-                h *= max(MIN_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                h *= max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)
                 self.h = h
                 rejected = True
             if events:
                 g_new = [g(n0, n1) for g in events]
                 for i, g in enumerate(events):
                     if (g_old[i] < 0.0) != (g_new[i] < 0.0) or g_new[i] == 0.0:
-                        ks = ((k10, k11), (k20, k21), (k30, k31), (k40, k41), (k50, k51),
-                              (k60, k61), (k70, k71))
+                        ks = (
+                            (k10, k11),
+                            (k20, k21),
+                            (k30, k31),
+                            (k40, k41),
+                            (k50, k51),
+                            (k60, k61),
+                            (k70, k71),
+                        )
                         found.append(_locate(g, t, step_h, y0, y1, ks))
                 g_old = g_new
             t, y0, y1, k10, k11 = t_new, n0, n1, k70, k71
@@ -139,9 +154,8 @@ def dense(x: float, h: float, y0: float, y1: float, ks) -> tuple[float, float]:
     """scipy's RK45 dense output at fraction x in [0, 1] of a step of size h."""
     q0 = [sum(ks[i][0] * P[i][j] for i in range(7)) for j in range(4)]
     q1 = [sum(ks[i][1] * P[i][j] for i in range(7)) for j in range(4)]
-    p = [x, x * x, x ** 3, x ** 4]
-    return (y0 + h * sum(q * pw for q, pw in zip(q0, p)),
-            y1 + h * sum(q * pw for q, pw in zip(q1, p)))
+    p = [x, x * x, x**3, x**4]
+    return (y0 + h * sum(q * pw for q, pw in zip(q0, p)), y1 + h * sum(q * pw for q, pw in zip(q1, p)))
 
 
 def _locate(g, t, h, y0, y1, ks, tolerance=4 * 2.220446049250313e-16):

@@ -72,7 +72,8 @@ def steps_of(seconds: float, dt: float, key: str, accepted: str, allow_zero: boo
     n = round(seconds / dt)
     if abs(n * dt - seconds) > _TOL * max(1.0, seconds) or (n == 0 and not allow_zero):
         raise ConfigurationError(
-            f"{key}={seconds!r}: accepted is {accepted}, a whole multiple of dt = {dt:g} s")
+            f"{key}={seconds!r}: accepted is {accepted}, a whole multiple of dt = {dt:g} s"
+        )
     return int(n)
 
 
@@ -80,13 +81,17 @@ def rate_steps(rate_hz: float, dt: float, key: str) -> int:
     """Steps between two outputs of a rate (the period 1 / rate_hz must be a multiple of dt)."""
     top = 1.0 / dt
     if not _finite(rate_hz) or rate_hz <= 0.0 or rate_hz > top * (1 + _TOL):
-        raise ConfigurationError(f"{key}={rate_hz!r}: accepted is a rate in (0, {top:g}] Hz whose "
-                                 f"period is a whole multiple of dt = {dt:g} s")
+        raise ConfigurationError(
+            f"{key}={rate_hz!r}: accepted is a rate in (0, {top:g}] Hz whose "
+            f"period is a whole multiple of dt = {dt:g} s"
+        )
     n = round(1.0 / (rate_hz * dt))
     if n < 1 or abs(n * rate_hz * dt - 1.0) > 1e-6:
         examples = ", ".join(f"{top / k:g}" for k in (1, 2, 4, 5, 10, 20))
-        raise ConfigurationError(f"{key}={rate_hz!r}: accepted is a rate whose period is a whole "
-                                 f"multiple of dt = {dt:g} s, e.g. {examples} Hz")
+        raise ConfigurationError(
+            f"{key}={rate_hz!r}: accepted is a rate whose period is a whole "
+            f"multiple of dt = {dt:g} s, e.g. {examples} Hz"
+        )
     return int(n)
 
 
@@ -116,12 +121,16 @@ class ChannelConfig:
         if not _finite(self.bias):
             raise ConfigurationError(f"{prefix}.bias={self.bias!r}: accepted is a finite number ({unit})")
         if not _finite(self.scale_factor_error) or not -0.5 <= self.scale_factor_error <= 0.5:
-            raise ConfigurationError(f"{prefix}.scale_factor_error={self.scale_factor_error!r}: "
-                                     "accepted is a fraction in [-0.5, 0.5]")
+            raise ConfigurationError(
+                f"{prefix}.scale_factor_error={self.scale_factor_error!r}: "
+                "accepted is a fraction in [-0.5, 0.5]"
+            )
         period = rate_steps(self.rate_hz, dt, f"{prefix}.rate_hz")
         latency = steps_of(self.latency_s, dt, f"{prefix}.latency_s", "a delay in [0, 5] s", True)
         if self.latency_s > 5.0:
-            raise ConfigurationError(f"{prefix}.latency_s={self.latency_s!r}: accepted is a delay in [0, 5] s")
+            raise ConfigurationError(
+                f"{prefix}.latency_s={self.latency_s!r}: accepted is a delay in [0, 5] s"
+            )
         return period, latency
 
 
@@ -140,20 +149,26 @@ class FaultWindow:
             raise ConfigurationError(f"{prefix}.kind={self.kind!r}: accepted are {', '.join(FAULT_KINDS)}")
         if self.channel not in FAULT_CHANNELS:
             raise ConfigurationError(
-                f"{prefix}.channel={self.channel!r}: accepted are {', '.join(FAULT_CHANNELS)}")
+                f"{prefix}.channel={self.channel!r}: accepted are {', '.join(FAULT_CHANNELS)}"
+            )
         if not _finite(self.start_s) or self.start_s < 0.0:
             raise ConfigurationError(f"{prefix}.start_s={self.start_s!r}: accepted is a time >= 0 s")
         if self.end_s is not None and (not _finite(self.end_s) or self.end_s <= self.start_s):
-            raise ConfigurationError(f"{prefix}.end_s={self.end_s!r}: accepted is a time > start_s "
-                                     f"= {self.start_s!r} s, or null (until the end of the run)")
+            raise ConfigurationError(
+                f"{prefix}.end_s={self.end_s!r}: accepted is a time > start_s "
+                f"= {self.start_s!r} s, or null (until the end of the run)"
+            )
         if not _finite(self.bias):
             raise ConfigurationError(f"{prefix}.bias={self.bias!r}: accepted is a finite number")
         if self.kind != "bias_step" and self.bias != 0.0:
-            raise ConfigurationError(f"{prefix}.bias={self.bias!r}: only a bias_step fault takes a "
-                                     f"bias; accepted for a {self.kind} is 0 or no bias key")
+            raise ConfigurationError(
+                f"{prefix}.bias={self.bias!r}: only a bias_step fault takes a "
+                f"bias; accepted for a {self.kind} is 0 or no bias key"
+            )
         if self.kind == "bias_step" and self.channel == "both":
-            raise ConfigurationError(f"{prefix}.channel='both': a bias_step has a unit; accepted "
-                                     "are mach and alpha")
+            raise ConfigurationError(
+                f"{prefix}.channel='both': a bias_step has a unit; accepted are mach and alpha"
+            )
 
     def active(self, time: float) -> bool:
         return time >= self.start_s - _TOL and (self.end_s is None or time < self.end_s - _TOL)
@@ -176,8 +191,11 @@ class SensorConfig:
         object.__setattr__(self, "faults", tuple(self.faults))
         if not _finite(self.dt) or not 1e-4 <= self.dt <= 1.0:
             raise ConfigurationError(f"dt={self.dt!r}: accepted is a step in [1e-4, 1] s")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
-                or not 0 <= int(self.seed) < 2 ** 63:
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, (int, np.integer))
+            or not 0 <= int(self.seed) < 2**63
+        ):
             raise ConfigurationError(f"seed={self.seed!r}: accepted is an integer in [0, 2^63)")
         for name in CHANNELS:
             channel = getattr(self, name)
@@ -214,29 +232,43 @@ class SensorConfig:
         return out
 
     @classmethod
-    def from_parameters(cls, params: dict) -> "SensorConfig":
+    def from_parameters(cls, params: dict) -> SensorConfig:
         """Inverse of to_parameters (missing names take their defaults); validates."""
-        known = {"seed", "dt", "fault_kinds", "fault_channels", "fault_start_s", "fault_end_s",
-                 "fault_bias"}
+        known = {"seed", "dt", "fault_kinds", "fault_channels", "fault_start_s", "fault_end_s", "fault_bias"}
         known |= {f"{c}.{f.name}" for c in CHANNELS for f in fields(ChannelConfig)}
         unknown = sorted(set(params) - known)
         if unknown:
-            raise ConfigurationError(f"sensor parameter {unknown[0]!r}: unknown; accepted are "
-                                     f"{', '.join(sorted(known))}")
+            raise ConfigurationError(
+                f"sensor parameter {unknown[0]!r}: unknown; accepted are {', '.join(sorted(known))}"
+            )
         channels = {}
         for name in CHANNELS:
-            values = {f.name: float(params[f"{name}.{f.name}"])
-                      for f in fields(ChannelConfig) if f"{name}.{f.name}" in params}
+            values = {
+                f.name: float(params[f"{name}.{f.name}"])
+                for f in fields(ChannelConfig)
+                if f"{name}.{f.name}" in params
+            }
             channels[name] = ChannelConfig(**values)
-        lists = [list(params.get(k, [])) for k in
-                 ("fault_kinds", "fault_channels", "fault_start_s", "fault_end_s", "fault_bias")]
+        lists = [
+            list(params.get(k, []))
+            for k in ("fault_kinds", "fault_channels", "fault_start_s", "fault_end_s", "fault_bias")
+        ]
         if len({len(v) for v in lists}) > 1:
-            raise ConfigurationError("fault_kinds, fault_channels, fault_start_s, fault_end_s and "
-                                     "fault_bias: accepted are arrays of equal length")
-        faults = tuple(FaultWindow(k, c, float(s), None if e < 0 else float(e), float(b))
-                       for k, c, s, e, b in zip(*lists))
-        return cls(channels["mach"], channels["alpha"], faults, float(params.get("dt", 0.01)),
-                   int(params.get("seed", 0)))
+            raise ConfigurationError(
+                "fault_kinds, fault_channels, fault_start_s, fault_end_s and "
+                "fault_bias: accepted are arrays of equal length"
+            )
+        faults = tuple(
+            FaultWindow(k, c, float(s), None if e < 0 else float(e), float(b))
+            for k, c, s, e, b in zip(*lists)
+        )
+        return cls(
+            channels["mach"],
+            channels["alpha"],
+            faults,
+            float(params.get("dt", 0.01)),
+            int(params.get("seed", 0)),
+        )
 
 
 @dataclass(frozen=True)
@@ -331,16 +363,20 @@ class AirDataSensor:
     def __init__(self, config: SensorConfig | None = None):
         self.config = config = config or SensorConfig()
         self.dt = config.dt
-        self._channels = [_Channel(name, getattr(config, name), config.faults, config.dt,
-                                   config.seed, index) for index, name in enumerate(CHANNELS)]
+        self._channels = [
+            _Channel(name, getattr(config, name), config.faults, config.dt, config.seed, index)
+            for index, name in enumerate(CHANNELS)
+        ]
         self._mach, self._alpha = self._channels
         self._last_step: int | None = None
 
     def sample(self, step: int, time: float, true_mach: float, true_alpha: float) -> SensedAirData | None:
         expected = 0 if self._last_step is None else self._last_step + 1
         if step != expected:
-            raise ValueError(f"AirDataSensor.sample: step {step} out of order; expected step "
-                             f"{expected} (call it at every step, in order, from step 0)")
+            raise ValueError(
+                f"AirDataSensor.sample: step {step} out of order; expected step "
+                f"{expected} (call it at every step, in order, from step 0)"
+            )
         self._last_step = step
         mach_ch, alpha_ch = self._mach, self._alpha
         mach_ch.store(step, true_mach)
@@ -357,5 +393,12 @@ class AirDataSensor:
         if alpha is not None:
             ages.append(alpha_ch.latency)
         sample_time = (step - max(ages)) * self.dt
-        return SensedAirData(step, time, mach if mach_ok else math.nan, mach_ok,
-                             alpha * DEG if alpha_ok else math.nan, alpha_ok, sample_time)
+        return SensedAirData(
+            step,
+            time,
+            mach if mach_ok else math.nan,
+            mach_ok,
+            alpha * DEG if alpha_ok else math.nan,
+            alpha_ok,
+            sample_time,
+        )

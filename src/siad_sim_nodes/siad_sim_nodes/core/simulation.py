@@ -14,13 +14,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..errors import ConfigurationError
 from .atmosphere import make_atmosphere
 from .damping import DampingParameterization
-from ..errors import ConfigurationError
 from .metrics import running_peak, value_at
 from .pitch import DEG, PitchNodes, PitchSolution, harmonic_envelope, integrate_pitch, pitch_terms
-from .trajectory import (EndConditions, MachTrigger, TrajectoryHistory, TrajectoryState,
-                         integrate_trajectory)
+from .trajectory import EndConditions, MachTrigger, TrajectoryHistory, TrajectoryState, integrate_trajectory
 from .vehicle import Vehicle, resolve_siad
 
 
@@ -57,10 +56,10 @@ class CaseConfig:
         object.__setattr__(self, "siad", siad.name if siad else None)
         if not (math.isfinite(self.alpha_limit_deg) and 0.0 < self.alpha_limit_deg < 90.0):
             raise ConfigurationError(
-                f"alpha_limit_deg={self.alpha_limit_deg!r}: accepted is a number in (0, 90)")
+                f"alpha_limit_deg={self.alpha_limit_deg!r}: accepted is a number in (0, 90)"
+            )
         if not (math.isfinite(self.initial.mach) and 0.5 < self.initial.mach <= 10.0):
-            raise ConfigurationError(
-                f"initial mach={self.initial.mach!r}: accepted is a number in (0.5, 10]")
+            raise ConfigurationError(f"initial mach={self.initial.mach!r}: accepted is a number in (0.5, 10]")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -125,14 +124,18 @@ def build_vehicle(config: CaseConfig) -> Vehicle:
 def initial_trajectory_state(config: CaseConfig, atmosphere) -> TrajectoryState:
     init = config.initial
     sound = atmosphere(init.altitude).speed_of_sound
-    return TrajectoryState(0.0, init.mach * sound, math.radians(init.flight_path_angle_deg),
-                           init.altitude)
+    return TrajectoryState(0.0, init.mach * sound, math.radians(init.flight_path_angle_deg), init.altitude)
 
 
 def pitch_nodes(trajectory: TrajectoryHistory, vehicle: Vehicle) -> PitchNodes:
     terms = pitch_terms(trajectory.density, trajectory.velocity, trajectory.aero)
-    return PitchNodes.from_terms(float(trajectory.time[0]), trajectory.dt, terms,
-                                 trajectory.aero.cmq_slice, vehicle.damping.alpha_step_deg)
+    return PitchNodes.from_terms(
+        float(trajectory.time[0]),
+        trajectory.dt,
+        terms,
+        trajectory.aero.cmq_slice,
+        vehicle.damping.alpha_step_deg,
+    )
 
 
 def run_case(config: CaseConfig | None = None) -> CaseResult:
@@ -141,12 +144,18 @@ def run_case(config: CaseConfig | None = None) -> CaseResult:
     atmosphere = make_atmosphere(config.atmosphere, config.density_scale, config.atmosphere_table)
     vehicle = build_vehicle(config)
     trigger = MachTrigger(config.deploy_mach, config.deploy_check_every)
-    trajectory = integrate_trajectory(vehicle, atmosphere, initial_trajectory_state(config, atmosphere),
-                                      config.dt, config.end, trigger)
+    trajectory = integrate_trajectory(
+        vehicle, atmosphere, initial_trajectory_state(config, atmosphere), config.dt, config.end, trigger
+    )
     nodes = pitch_nodes(trajectory, vehicle)
     init = config.initial
-    pitch = integrate_pitch(nodes, math.radians(init.alpha_deg), math.radians(init.alpha_dot_deg),
-                            threshold_deg=config.alpha_limit_deg)
+    pitch = integrate_pitch(
+        nodes,
+        math.radians(init.alpha_deg),
+        math.radians(init.alpha_dot_deg),
+        threshold_deg=config.alpha_limit_deg,
+    )
     crossing = pitch.crossing_time
-    return CaseResult(config, trajectory, pitch, crossing,
-                      value_at(crossing, trajectory.time, trajectory.mach))
+    return CaseResult(
+        config, trajectory, pitch, crossing, value_at(crossing, trajectory.time, trajectory.mach)
+    )

@@ -15,8 +15,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .atmosphere import make_atmosphere
 from ..errors import IntegrationError
+from .atmosphere import make_atmosphere
 from .pitch import DEG, PitchSegmentIntegrator, harmonic_envelope, pitch_terms
 from .simulation import CaseConfig, build_vehicle, initial_trajectory_state
 from .trajectory import TrajectoryState, euler_step, flight_condition
@@ -48,15 +48,13 @@ class StepSimulation:
 
     def __init__(self, config: CaseConfig | None = None):
         self.config = config = config or CaseConfig()
-        self.atmosphere = make_atmosphere(config.atmosphere, config.density_scale,
-                                          config.atmosphere_table)
+        self.atmosphere = make_atmosphere(config.atmosphere, config.density_scale, config.atmosphere_table)
         self.vehicle = build_vehicle(config)
         self.dt = config.dt
         self.deploy_time: float | None = None
         self.crossing_time: float | None = None
         self.crossing_mach: float | None = None
-        self._pitch = PitchSegmentIntegrator(self.vehicle.damping.alpha_step_deg,
-                                             config.alpha_limit_deg)
+        self._pitch = PitchSegmentIntegrator(self.vehicle.damping.alpha_step_deg, config.alpha_limit_deg)
         self._state = initial_trajectory_state(config, self.atmosphere)
         self._alpha = math.radians(config.initial.alpha_deg)
         self._alpha_dot = math.radians(config.initial.alpha_dot_deg)
@@ -80,12 +78,23 @@ class StepSimulation:
     @property
     def truth(self) -> Truth:
         s, air = self._state, self._air
-        envelope = harmonic_envelope(float(self._alpha), float(self._alpha_dot),
-                                     float(self._terms.stiffness))
-        return Truth(self.step, s.time, air.mach, s.velocity, s.altitude, s.flight_path_angle,
-                     air.density, air.dynamic_pressure, air.speed_of_sound, self._alpha,
-                     self._alpha_dot, envelope, self._aero.inflation_fraction,
-                     self._aero.configuration)
+        envelope = harmonic_envelope(float(self._alpha), float(self._alpha_dot), float(self._terms.stiffness))
+        return Truth(
+            self.step,
+            s.time,
+            air.mach,
+            s.velocity,
+            s.altitude,
+            s.flight_path_angle,
+            air.density,
+            air.dynamic_pressure,
+            air.speed_of_sound,
+            self._alpha,
+            self._alpha_dot,
+            envelope,
+            self._aero.inflation_fraction,
+            self._aero.configuration,
+        )
 
     def command_siad(self) -> bool:
         """Deploy the SIAD at the current step; False if already commanded or no SIAD."""
@@ -102,12 +111,18 @@ class StepSimulation:
         cd, area, mass = old_aero.cd, old_aero.reference_area, old_aero.mass
         new = euler_step(old_state, old_air.density, cd, area, mass, self.dt)
         self.step += 1
-        self._state = TrajectoryState(self.step * self.dt, new.velocity, new.flight_path_angle,
-                                      new.altitude)
+        self._state = TrajectoryState(self.step * self.dt, new.velocity, new.flight_path_angle, new.altitude)
         self._update_node()
         alpha, alpha_dot, crossing = self._pitch.advance(
-            old_state.time, self._state.time, self._alpha, self._alpha_dot,
-            old_terms, old_aero.cmq_slice, self._terms, self._aero.cmq_slice)
+            old_state.time,
+            self._state.time,
+            self._alpha,
+            self._alpha_dot,
+            old_terms,
+            old_aero.cmq_slice,
+            self._terms,
+            self._aero.cmq_slice,
+        )
         self._alpha, self._alpha_dot = alpha, alpha_dot
         if crossing is not None and self.crossing_time is None:
             w = (crossing - old_state.time) / self.dt

@@ -132,7 +132,7 @@ class MachTable:
         return {name: float(np.interp(mach, self.mach, v)) for name, v in self.values.items()}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load_mach_table(path: str | Path, columns: tuple[str, ...]) -> MachTable:
     """Load a Mach table (column 'mach' plus `columns`) with provenance checks."""
     table = read_table(path, required_columns=("mach",) + tuple(columns), require_provenance=True)
@@ -152,11 +152,10 @@ class GridTable:
     metadata: dict[str, str]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def load_grid_table(path: str | Path, value_column: str) -> GridTable:
     """Load a long-format (mach, alpha_deg, value) grid; every (mach, alpha) pair must be present."""
-    table = read_table(path, required_columns=("mach", "alpha_deg", value_column),
-                       require_provenance=True)
+    table = read_table(path, required_columns=("mach", "alpha_deg", value_column), require_provenance=True)
     mach_col, alpha_col = table.column("mach"), table.column("alpha_deg")
     mach, mach_index = np.unique(mach_col, return_inverse=True)
     alpha, alpha_index = np.unique(alpha_col, return_inverse=True)

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .planet import MARS, Planet
 from ..errors import ConfigurationError, IntegrationError
+from .planet import MARS, Planet
 from .vehicle import AeroArrays, Vehicle, inflation_fraction
 
 
@@ -50,8 +50,7 @@ class EndConditions:
 
     def __post_init__(self):
         if not (math.isfinite(self.mach_floor) and 0.0 <= self.mach_floor < 6.0):
-            raise ConfigurationError(
-                f"mach_floor={self.mach_floor!r}: accepted is a number in [0, 6)")
+            raise ConfigurationError(f"mach_floor={self.mach_floor!r}: accepted is a number in [0, 6)")
         if not (math.isfinite(self.max_time) and self.max_time > 0.0):
             raise ConfigurationError(f"max_time={self.max_time!r}: accepted is a number > 0 s")
         if not math.isfinite(self.min_altitude):
@@ -70,12 +69,18 @@ class EndConditions:
 def flight_condition(state: TrajectoryState, atmosphere) -> FlightCondition:
     air = atmosphere(state.altitude)
     v = state.velocity
-    return FlightCondition(v / air.speed_of_sound, air.density, air.speed_of_sound,
-                           0.5 * air.density * v * v)
+    return FlightCondition(v / air.speed_of_sound, air.density, air.speed_of_sound, 0.5 * air.density * v * v)
 
 
-def derivatives(state: TrajectoryState, density: float, cd: float, area: float, mass: float,
-                body: Planet = MARS, lift_coefficient: float = 0.0) -> tuple[float, float, float]:
+def derivatives(
+    state: TrajectoryState,
+    density: float,
+    cd: float,
+    area: float,
+    mass: float,
+    body: Planet = MARS,
+    lift_coefficient: float = 0.0,
+) -> tuple[float, float, float]:
     """(dV/dt, dgamma/dt, dh/dt) of Eqs. (1)-(3); cd (1), reference area (m^2), mass (kg)."""
     v, gamma, h = state.velocity, state.flight_path_angle, state.altitude
     k = density * v * area / (2.0 * mass)
@@ -86,17 +91,31 @@ def derivatives(state: TrajectoryState, density: float, cd: float, area: float, 
     return dv, dgamma, dh
 
 
-def euler_step(state: TrajectoryState, density: float, cd: float, area: float, mass: float,
-               dt: float, body: Planet = MARS) -> TrajectoryState:
+def euler_step(
+    state: TrajectoryState,
+    density: float,
+    cd: float,
+    area: float,
+    mass: float,
+    dt: float,
+    body: Planet = MARS,
+) -> TrajectoryState:
     """One explicit Euler step of Eqs. (1)-(3) from state, with the drag terms at state.time."""
     dv, dgamma, dh = derivatives(state, density, cd, area, mass, body)
-    new = TrajectoryState(state.time + dt, state.velocity + dt * dv,
-                          state.flight_path_angle + dt * dgamma, state.altitude + dt * dh)
-    if not all(map(math.isfinite, (new.velocity, new.flight_path_angle, new.altitude))) \
-            or new.velocity <= 0.0:
+    new = TrajectoryState(
+        state.time + dt,
+        state.velocity + dt * dv,
+        state.flight_path_angle + dt * dgamma,
+        state.altitude + dt * dh,
+    )
+    if (
+        not all(map(math.isfinite, (new.velocity, new.flight_path_angle, new.altitude)))
+        or new.velocity <= 0.0
+    ):
         raise IntegrationError(
             f"trajectory became invalid at t={new.time:.3f} s (V={new.velocity!r} m/s); "
-            "check dt and the initial state")
+            "check dt and the initial state"
+        )
     return new
 
 
@@ -137,9 +156,15 @@ class MachTrigger:
         return step % self.check_every == 0 and mach <= self.mach
 
 
-def integrate_trajectory(vehicle: Vehicle, atmosphere, initial: TrajectoryState, dt: float = 0.01,
-                         end: EndConditions | None = None, deploy_trigger=None,
-                         body: Planet = MARS) -> TrajectoryHistory:
+def integrate_trajectory(
+    vehicle: Vehicle,
+    atmosphere,
+    initial: TrajectoryState,
+    dt: float = 0.01,
+    end: EndConditions | None = None,
+    deploy_trigger=None,
+    body: Planet = MARS,
+) -> TrajectoryHistory:
     """Euler-integrate Eqs. (1)-(3) from `initial` until an end condition.
 
     deploy_trigger(step, time, mach) -> bool is asked at every node until it
@@ -153,8 +178,16 @@ def integrate_trajectory(vehicle: Vehicle, atmosphere, initial: TrajectoryState,
         deploy_trigger = None
     elif deploy_trigger is None:
         deploy_trigger = MachTrigger()
-    names = ("time", "velocity", "flight_path_angle", "altitude", "mach", "density",
-             "speed_of_sound", "dynamic_pressure")
+    names = (
+        "time",
+        "velocity",
+        "flight_path_angle",
+        "altitude",
+        "mach",
+        "density",
+        "speed_of_sound",
+        "dynamic_pressure",
+    )
     rows: list[tuple] = []
     fractions: list[float] = []
     deploy_time = None
@@ -163,8 +196,18 @@ def integrate_trajectory(vehicle: Vehicle, atmosphere, initial: TrajectoryState,
     while True:
         air = flight_condition(state, atmosphere)
         fraction = inflation_fraction(state.time, deploy_time, vehicle.inflation_duration)
-        rows.append((state.time, state.velocity, state.flight_path_angle, state.altitude,
-                     air.mach, air.density, air.speed_of_sound, air.dynamic_pressure))
+        rows.append(
+            (
+                state.time,
+                state.velocity,
+                state.flight_path_angle,
+                state.altitude,
+                air.mach,
+                air.density,
+                air.speed_of_sound,
+                air.dynamic_pressure,
+            )
+        )
         fractions.append(fraction)
         reason = end.reason(state, air.mach)
         if reason is not None:
@@ -175,10 +218,10 @@ def integrate_trajectory(vehicle: Vehicle, atmosphere, initial: TrajectoryState,
         state = euler_step(state, air.density, cd, area, mass, dt, body)
         step += 1
         # Exact multiples of dt keep node times identical to the graph's clock.
-        state = TrajectoryState(initial.time + step * dt, state.velocity,
-                                state.flight_path_angle, state.altitude)
+        state = TrajectoryState(
+            initial.time + step * dt, state.velocity, state.flight_path_angle, state.altitude
+        )
     table = np.asarray(rows, dtype=float)
     arrays = {name: table[:, i].copy() for i, name in enumerate(names)}
     aero = vehicle.aero_arrays(arrays["mach"], np.asarray(fractions))
-    return TrajectoryHistory(**arrays, aero=aero, deploy_time=deploy_time,
-                             end_reason=reason, dt=dt)
+    return TrajectoryHistory(**arrays, aero=aero, deploy_time=deploy_time, end_reason=reason, dt=dt)

@@ -31,10 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ConfigurationError
 from .aerodynamics import StaticAeroTable
 from .atmosphere import ConstantAtmosphere
 from .damping import PitchDampingModel
-from ..errors import ConfigurationError
 from .pitch import DEG, PitchNodes, integrate_pitch, pitch_terms
 from .planet import FLAT_NO_GRAVITY
 from .trajectory import EndConditions, TrajectoryState, integrate_trajectory
@@ -57,8 +57,15 @@ class BallisticRangeProblem:
     alpha0_deg: float  # deg
 
     def __post_init__(self):
-        positive = {"mass": self.mass, "iyy": self.iyy, "diameter": self.diameter,
-                    "density": self.density, "ca": self.ca, "v0": self.v0, "v1": self.v1}
+        positive = {
+            "mass": self.mass,
+            "iyy": self.iyy,
+            "diameter": self.diameter,
+            "density": self.density,
+            "ca": self.ca,
+            "v0": self.v0,
+            "v1": self.v1,
+        }
         for name, value in positive.items():
             if not (math.isfinite(value) and value > 0.0):
                 raise ConfigurationError(f"{name}={value!r}: accepted is a finite number > 0")
@@ -66,34 +73,42 @@ class BallisticRangeProblem:
             raise ConfigurationError(f"v1={self.v1!r}: accepted is a speed below v0={self.v0!r} m/s")
         if not (math.isfinite(self.cm_alpha) and self.cm_alpha < 0.0):
             raise ConfigurationError(
-                f"cm_alpha={self.cm_alpha!r}: accepted is a negative number (statically stable)")
+                f"cm_alpha={self.cm_alpha!r}: accepted is a negative number (statically stable)"
+            )
         if not math.isfinite(self.cmq):
             raise ConfigurationError(f"cmq={self.cmq!r}: accepted is a finite number")
         if not (math.isfinite(self.alpha0_deg) and 0.0 < abs(self.alpha0_deg) <= 20.0):
             raise ConfigurationError(
-                f"alpha0_deg={self.alpha0_deg!r}: accepted is a non-zero angle within +-20 deg")
-        if self.b0 <= self.mu ** 2:
+                f"alpha0_deg={self.alpha0_deg!r}: accepted is a non-zero angle within +-20 deg"
+            )
+        if self.b0 <= self.mu**2:
             raise ConfigurationError(
                 "these parameters give no oscillation (b0 <= mu^2): make cm_alpha more negative "
-                "or |cmq| smaller")
+                "or |cmq| smaller"
+            )
 
     @property
     def area(self) -> float:
-        return math.pi * self.diameter ** 2 / 4.0
+        return math.pi * self.diameter**2 / 4.0
 
     @property
     def mu(self) -> float:
-        return 1.0 + self.mass * self.diameter ** 2 * self.cmq / (4.0 * self.iyy * self.ca)
+        return 1.0 + self.mass * self.diameter**2 * self.cmq / (4.0 * self.iyy * self.ca)
 
     @property
     def b0(self) -> float:
-        return -2.0 * self.mass ** 2 * self.diameter * self.cm_alpha / (
-            self.density * self.area * self.iyy * self.ca ** 2)
+        return (
+            -2.0
+            * self.mass**2
+            * self.diameter
+            * self.cm_alpha
+            / (self.density * self.area * self.iyy * self.ca**2)
+        )
 
     @property
     def nu(self) -> float:
         """Exact Cauchy-Euler frequency sqrt(b0 - mu^2)."""
-        return math.sqrt(self.b0 - self.mu ** 2)
+        return math.sqrt(self.b0 - self.mu**2)
 
     @property
     def nu_paper(self) -> float:
@@ -112,9 +127,9 @@ class BallisticRangeProblem:
     def analytic_alpha(self, t) -> np.ndarray:
         """alpha (rad) at analytic time t (s), Eq. (12) with the initial conditions above."""
         t0 = self.analytic_time(self.v0)
-        amplitude = math.radians(self.alpha0_deg) / t0 ** self.mu
+        amplitude = math.radians(self.alpha0_deg) / t0**self.mu
         t = np.asarray(t, dtype=float)
-        return amplitude * t ** self.mu * np.cos(self.nu * np.log(t / t0))
+        return amplitude * t**self.mu * np.cos(self.nu * np.log(t / t0))
 
     @property
     def analytic_alpha_dot0(self) -> float:
@@ -132,8 +147,12 @@ class ValidationResult:
     dt: float  # s, trajectory step
 
     def summary(self) -> dict:
-        return {"max_abs_error_deg": self.max_abs_error_deg, "cycles": self.cycles,
-                "samples": int(self.time.size), "dt_s": self.dt}
+        return {
+            "max_abs_error_deg": self.max_abs_error_deg,
+            "cycles": self.cycles,
+            "samples": int(self.time.size),
+            "dt_s": self.dt,
+        }
 
 
 def predicted_euler_error_deg(problem: BallisticRangeProblem, dt: float) -> float:
@@ -149,8 +168,9 @@ def predicted_euler_error_deg(problem: BallisticRangeProblem, dt: float) -> floa
     return float(np.max(drift * abs(problem.alpha0_deg) * (t / t0) ** problem.mu))
 
 
-def default_step(problem: BallisticRangeProblem, error_budget_deg: float = 1e-3,
-                 max_steps: int = 2_000_000) -> float:
+def default_step(
+    problem: BallisticRangeProblem, error_budget_deg: float = 1e-3, max_steps: int = 2_000_000
+) -> float:
     """Euler step: 1/20000 of the flight time, or smaller until the predicted error
     (predicted_euler_error_deg) is within error_budget_deg; at most max_steps steps."""
     duration = problem.analytic_time(problem.v1) - problem.analytic_time(problem.v0)
@@ -166,22 +186,24 @@ def solve_numerically(problem: BallisticRangeProblem, dt: float | None = None) -
     dt = dt or default_step(problem)
     atmosphere = ConstantAtmosphere(problem.density)
     sound = atmosphere(0.0).speed_of_sound
-    vehicle = Vehicle(None, aeroshell=Aeroshell(diameter=problem.diameter, mass=problem.mass,
-                                                iyy=problem.iyy),
-                      damping_model=PitchDampingModel.constant(problem.cmq),
-                      aeroshell_aero=StaticAeroTable.constant(problem.ca, -problem.ca,
-                                                              problem.cm_alpha))
+    vehicle = Vehicle(
+        None,
+        aeroshell=Aeroshell(diameter=problem.diameter, mass=problem.mass, iyy=problem.iyy),
+        damping_model=PitchDampingModel.constant(problem.cmq),
+        aeroshell_aero=StaticAeroTable.constant(problem.ca, -problem.ca, problem.cm_alpha),
+    )
     duration = problem.analytic_time(problem.v1) - problem.analytic_time(problem.v0)
-    end = EndConditions(mach_floor=problem.v1 / sound, min_altitude=-1.0e9,
-                        max_time=2.0 * duration)
-    trajectory = integrate_trajectory(vehicle, atmosphere, TrajectoryState(0.0, problem.v0, 0.0, 0.0),
-                                      dt, end, body=FLAT_NO_GRAVITY)
+    end = EndConditions(mach_floor=problem.v1 / sound, min_altitude=-1.0e9, max_time=2.0 * duration)
+    trajectory = integrate_trajectory(
+        vehicle, atmosphere, TrajectoryState(0.0, problem.v0, 0.0, 0.0), dt, end, body=FLAT_NO_GRAVITY
+    )
     terms = pitch_terms(trajectory.density, trajectory.velocity, trajectory.aero)
-    nodes = PitchNodes.from_terms(0.0, dt, terms, trajectory.aero.cmq_slice,
-                                  vehicle.damping.alpha_step_deg)
-    pitch = integrate_pitch(nodes, math.radians(problem.alpha0_deg), problem.analytic_alpha_dot0,
-                            threshold_deg=89.0)
+    nodes = PitchNodes.from_terms(0.0, dt, terms, trajectory.aero.cmq_slice, vehicle.damping.alpha_step_deg)
+    pitch = integrate_pitch(
+        nodes, math.radians(problem.alpha0_deg), problem.analytic_alpha_dot0, threshold_deg=89.0
+    )
     analytic = problem.analytic_alpha(problem.analytic_time(problem.v0) + pitch.time)
     error = np.abs(pitch.alpha - analytic) / DEG
-    return ValidationResult(pitch.time, pitch.alpha / DEG, analytic / DEG, float(error.max()),
-                            problem.cycles, dt)
+    return ValidationResult(
+        pitch.time, pitch.alpha / DEG, analytic / DEG, float(error.max()), problem.cycles, dt
+    )

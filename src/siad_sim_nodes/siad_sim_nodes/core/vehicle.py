@@ -32,9 +32,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ConfigurationError
 from .aerodynamics import StaticAeroTable
 from .damping import DampingParameterization, PitchDampingModel
-from ..errors import ConfigurationError
 
 CONFIG_AEROSHELL, CONFIG_INFLATING, CONFIG_SIAD = 0, 1, 2
 
@@ -69,14 +69,22 @@ class Siad:
     table_file: str
 
 
-ISOTENSOID = Siad("isotensoid", 11.0, MassProperties(36.0, 104.0), MassProperties(42.0, 218.0),
-                  "isotensoid_static.csv")
-TENSION_CONE = Siad("tension_cone", 9.5, MassProperties(40.0, 116.0), MassProperties(40.0, 420.0),
-                    "tension_cone_static.csv")
+ISOTENSOID = Siad(
+    "isotensoid", 11.0, MassProperties(36.0, 104.0), MassProperties(42.0, 218.0), "isotensoid_static.csv"
+)
+TENSION_CONE = Siad(
+    "tension_cone", 9.5, MassProperties(40.0, 116.0), MassProperties(40.0, 420.0), "tension_cone_static.csv"
+)
 SIADS = {"isotensoid": ISOTENSOID, "tension_cone": TENSION_CONE}
-SIAD_ALIASES = {"iso": "isotensoid", "isotensoid": "isotensoid", "tc": "tension_cone",
-                "tension_cone": "tension_cone", "tension-cone": "tension_cone",
-                "none": None, "aeroshell": None}
+SIAD_ALIASES = {
+    "iso": "isotensoid",
+    "isotensoid": "isotensoid",
+    "tc": "tension_cone",
+    "tension_cone": "tension_cone",
+    "tension-cone": "tension_cone",
+    "none": None,
+    "aeroshell": None,
+}
 
 
 def resolve_siad(name: str | None) -> Siad | None:
@@ -85,8 +93,7 @@ def resolve_siad(name: str | None) -> Siad | None:
         return None
     key = str(name).strip().lower()
     if key not in SIAD_ALIASES:
-        raise ConfigurationError(
-            f"siad {name!r}: accepted are iso (isotensoid), tc (tension_cone) and none")
+        raise ConfigurationError(f"siad {name!r}: accepted are iso (isotensoid), tc (tension_cone) and none")
     canonical = SIAD_ALIASES[key]
     return SIADS[canonical] if canonical else None
 
@@ -136,24 +143,37 @@ class AeroArrays:
     cmq_slice: np.ndarray
 
     def at(self, i: int) -> AeroState:
-        return AeroState(int(self.configuration[i]), float(self.inflation_fraction[i]),
-                         float(self.cd[i]), float(self.cl_alpha[i]), float(self.cm_alpha[i]),
-                         float(self.reference_diameter[i]), float(self.reference_area[i]),
-                         float(self.mass[i]), float(self.iyy[i]), self.cmq_slice[i].copy())
+        return AeroState(
+            int(self.configuration[i]),
+            float(self.inflation_fraction[i]),
+            float(self.cd[i]),
+            float(self.cl_alpha[i]),
+            float(self.cm_alpha[i]),
+            float(self.reference_diameter[i]),
+            float(self.reference_area[i]),
+            float(self.mass[i]),
+            float(self.iyy[i]),
+            self.cmq_slice[i].copy(),
+        )
 
 
 class Vehicle:
     """Aeroshell plus an optional SIAD with its damping parameterization."""
 
-    def __init__(self, siad: Siad | str | None = None,
-                 damping: DampingParameterization | None = None,
-                 inflation_duration: float = 1.0, aeroshell: Aeroshell | None = None,
-                 damping_model: PitchDampingModel | None = None,
-                 aeroshell_aero: StaticAeroTable | None = None):
+    def __init__(
+        self,
+        siad: Siad | str | None = None,
+        damping: DampingParameterization | None = None,
+        inflation_duration: float = 1.0,
+        aeroshell: Aeroshell | None = None,
+        damping_model: PitchDampingModel | None = None,
+        aeroshell_aero: StaticAeroTable | None = None,
+    ):
         self.siad = resolve_siad(siad) if isinstance(siad, str) or siad is None else siad
         if not (math.isfinite(inflation_duration) and 0.0 <= inflation_duration <= 30.0):
             raise ConfigurationError(
-                f"inflation_duration={inflation_duration!r}: accepted is a number in [0, 30] s")
+                f"inflation_duration={inflation_duration!r}: accepted is a number in [0, 30] s"
+            )
         self.inflation_duration = float(inflation_duration)
         self.damping_parameters = damping or DampingParameterization()
         self.aeroshell = aeroshell or Aeroshell()
@@ -203,8 +223,7 @@ class Vehicle:
                 mass[active] += fa * (self.siad.inflated.mass - self.siad.stowed.mass)
                 iyy[active] += fa * (self.siad.inflated.iyy - self.siad.stowed.iyy)
                 configuration[active] = np.where(fa >= 1.0, CONFIG_SIAD, CONFIG_INFLATING)
-        return AeroArrays(configuration, f, cd, cl, cm, diameter, np.pi * diameter ** 2 / 4.0,
-                          mass, iyy, cmq)
+        return AeroArrays(configuration, f, cd, cl, cm, diameter, np.pi * diameter**2 / 4.0, mass, iyy, cmq)
 
     def aero_state(self, mach: float, fraction: float) -> AeroState:
         """Blended aero and mass state at this Mach for inflation fraction f (see module doc)."""
@@ -225,5 +244,15 @@ class Vehicle:
             mass += f * (self.siad.inflated.mass - self.siad.stowed.mass)
             iyy += f * (self.siad.inflated.iyy - self.siad.stowed.iyy)
             configuration = CONFIG_SIAD if f >= 1.0 else CONFIG_INFLATING
-        return AeroState(configuration, float(fraction if self.siad else 0.0), cd, cl, cm,
-                         diameter, math.pi * diameter * diameter / 4.0, mass, iyy, cmq)
+        return AeroState(
+            configuration,
+            float(fraction if self.siad else 0.0),
+            cd,
+            cl,
+            cm,
+            diameter,
+            math.pi * diameter * diameter / 4.0,
+            mass,
+            iyy,
+            cmq,
+        )

@@ -129,24 +129,21 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import asdict, dataclass, fields
-from enum import Enum, IntEnum
+from enum import IntEnum, StrEnum
 
+from ..core.sensors import SensedAirData, rate_steps
 from ..errors import ConfigurationError
-from ..core.sensors import rate_steps
 
 DEG = math.pi / 180.0
 
 
-class State(str, Enum):
+class State(StrEnum):
     CRUISE = "CRUISE"
     SIAD_ARMED = "SIAD_ARMED"
     SIAD_DEPLOYED = "SIAD_DEPLOYED"
     CHUTE_ARMED = "CHUTE_ARMED"
     CHUTE_DEPLOYED = "CHUTE_DEPLOYED"
     SAFE = "SAFE"
-
-    def __str__(self) -> str:
-        return self.value
 
 
 class CommandType(IntEnum):
@@ -190,10 +187,16 @@ class DeployLogicParameters:
     siad_backup_time_s: float = 7.2  # s after the logic's start
     chute_backup_delay_s: float = 11.0  # s after the SIAD command
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         p = "deploy_logic."
 
-        def number(name, low=None, high=None, low_open=False, what=None):
+        def number(
+            name: str,
+            low: float | None = None,
+            high: float | None = None,
+            low_open: bool = False,
+            what: str | None = None,
+        ) -> None:
             value = getattr(self, name)
             ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
             if ok and low is not None:
@@ -203,11 +206,14 @@ class DeployLogicParameters:
             if not ok:
                 if what is None:
                     lo = "(" if low_open else "["
-                    what = f"a number in {lo}{low:g}, {high:g}]" if high is not None else \
-                        f"a number {'>' if low_open else '>='} {low:g}"
+                    what = (
+                        f"a number in {lo}{low:g}, {high:g}]"
+                        if high is not None
+                        else f"a number {'>' if low_open else '>='} {low:g}"
+                    )
                 raise ConfigurationError(f"{p}{name}={value!r}: accepted is {what}")
 
-        def integer(name, low, high):
+        def integer(name: str, low: int, high: int) -> None:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
                 raise ConfigurationError(f"{p}{name}={value!r}: accepted is an integer in [{low}, {high}]")
@@ -216,34 +222,47 @@ class DeployLogicParameters:
             raise ConfigurationError(f"{p}policy={self.policy!r}: accepted are {', '.join(POLICIES)}")
         number("physics_dt", 1e-4, 1.0)
         rate_steps(self.logic_rate_hz, self.physics_dt, p + "logic_rate_hz")
-        for name in ("siad_arm_mach", "siad_mach", "mach_target", "chute_window_min_mach",
-                     "chute_window_max_mach"):
+        for name in (
+            "siad_arm_mach",
+            "siad_mach",
+            "mach_target",
+            "chute_window_min_mach",
+            "chute_window_max_mach",
+        ):
             number(name, 0.0, 10.0, low_open=True)
         if self.siad_arm_mach < self.siad_mach:
-            raise ConfigurationError(f"{p}siad_arm_mach={self.siad_arm_mach!r} < siad_mach="
-                                     f"{self.siad_mach!r}: accepted is siad_arm_mach >= siad_mach")
+            raise ConfigurationError(
+                f"{p}siad_arm_mach={self.siad_arm_mach!r} < siad_mach="
+                f"{self.siad_mach!r}: accepted is siad_arm_mach >= siad_mach"
+            )
         if self.chute_window_min_mach > self.chute_window_max_mach:
             raise ConfigurationError(
                 f"{p}chute_window_min_mach={self.chute_window_min_mach!r} > chute_window_max_mach="
-                f"{self.chute_window_max_mach!r}: accepted is min <= max")
+                f"{self.chute_window_max_mach!r}: accepted is min <= max"
+            )
         if self.chute_window_max_mach >= self.siad_mach:
             raise ConfigurationError(
                 f"{p}chute_window_max_mach={self.chute_window_max_mach!r}: accepted is a Mach below "
-                f"siad_mach={self.siad_mach!r}")
+                f"siad_mach={self.siad_mach!r}"
+            )
         if self.policy in MACH_POLICIES and not (
-                self.chute_window_min_mach <= self.mach_target <= self.chute_window_max_mach):
+            self.chute_window_min_mach <= self.mach_target <= self.chute_window_max_mach
+        ):
             raise ConfigurationError(
                 f"{p}mach_target={self.mach_target!r}: accepted is a Mach inside the parachute window "
                 f"[{self.chute_window_min_mach:g}, {self.chute_window_max_mach:g}] for policy "
-                f"{self.policy}")
+                f"{self.policy}"
+            )
         integer("siad_persistence", 1, 100)
         integer("chute_persistence", 1, 100)
         integer("frozen_samples", 0, 100_000)
         integer("mach_jump_samples", 1, 1000)
         integer("spike_filter_samples", 1, 15)
         if self.spike_filter_samples % 2 == 0:
-            raise ConfigurationError(f"{p}spike_filter_samples={self.spike_filter_samples!r}: "
-                                     "accepted is an odd integer in [1, 15]")
+            raise ConfigurationError(
+                f"{p}spike_filter_samples={self.spike_filter_samples!r}: "
+                "accepted is an odd integer in [1, 15]"
+            )
         number("alpha_guard_deg", 0.0, 90.0, low_open=True)
         number("envelope_window_s", 0.0, 10.0, low_open=True)
         number("staleness_limit_s", 0.0, 60.0, low_open=True)
@@ -255,7 +274,8 @@ class DeployLogicParameters:
         if self.staleness_limit_s < logic_period - 1e-12:
             raise ConfigurationError(
                 f"{p}staleness_limit_s={self.staleness_limit_s!r}: accepted is at least one logic "
-                f"period ({logic_period:g} s)")
+                f"period ({logic_period:g} s)"
+            )
 
     @property
     def logic_period_steps(self) -> int:
@@ -266,12 +286,13 @@ class DeployLogicParameters:
         return asdict(self)
 
     @classmethod
-    def from_parameters(cls, params: dict) -> "DeployLogicParameters":
+    def from_parameters(cls, params: dict) -> DeployLogicParameters:
         names = {f.name: f for f in fields(cls)}
         unknown = sorted(set(params) - set(names))
         if unknown:
-            raise ConfigurationError(f"deploy_logic.{unknown[0]}: unknown key; accepted are "
-                                     f"{', '.join(names)}")
+            raise ConfigurationError(
+                f"deploy_logic.{unknown[0]}: unknown key; accepted are {', '.join(names)}"
+            )
         values = {}
         for key, value in params.items():
             default = getattr(cls, key)
@@ -356,8 +377,9 @@ class InputMonitor:
         self.repeats = self.repeats + 1 if value == self.value else 1
         self.value, self.time, self.fresh = value, time, True
         if self.frozen_samples and self.repeats >= self.frozen_samples:
-            self.fault = (f"{self.name} frozen: {self.repeats} identical samples "
-                          f"({self.value:.6g}) by t={time:.2f} s")
+            self.fault = (
+                f"{self.name} frozen: {self.repeats} identical samples ({self.value:.6g}) by t={time:.2f} s"
+            )
             return False
         return True
 
@@ -425,10 +447,16 @@ class DeployStateMachine:
         self.time = 0.0
         self.siad_time: float | None = None
         self.chute_time: float | None = None
-        self._filters = {name: PersistenceFilter(n) for name, n in (
-            ("arm", p.siad_persistence), ("siad", p.siad_persistence),
-            ("chute_arm", p.chute_persistence), ("target", p.chute_persistence),
-            ("floor", p.chute_persistence))}
+        self._filters = {
+            name: PersistenceFilter(n)
+            for name, n in (
+                ("arm", p.siad_persistence),
+                ("siad", p.siad_persistence),
+                ("chute_arm", p.chute_persistence),
+                ("target", p.chute_persistence),
+                ("floor", p.chute_persistence),
+            )
+        }
         self._handlers = {
             State.CRUISE: self._cruise,
             State.SIAD_ARMED: self._siad_armed,
@@ -443,7 +471,7 @@ class DeployStateMachine:
 
     # --- inputs -------------------------------------------------------------------------------
 
-    def on_air_data(self, sample) -> None:
+    def on_air_data(self, sample: SensedAirData) -> None:
         """Feed one delivered sample to the input monitors (every sample, not only on ticks)."""
         t = float(sample.time)
         if self.start_time is None:
@@ -457,9 +485,11 @@ class DeployStateMachine:
                 plausible = abs(m - mon.value) <= allowed
                 mon.rejected = 0 if plausible else mon.rejected + 1
                 if mon.rejected >= self.p.mach_jump_samples:
-                    mon.fault = (f"mach implausible: {mon.rejected} consecutive samples off the last "
-                                 f"accepted one, {m - mon.value:+.3f} in {t - mon.time:.2f} s at "
-                                 f"t={t:.2f} s (limit {allowed:.3f})")
+                    mon.fault = (
+                        f"mach implausible: {mon.rejected} consecutive samples off the last "
+                        f"accepted one, {m - mon.value:+.3f} in {t - mon.time:.2f} s at "
+                        f"t={t:.2f} s (limit {allowed:.3f})"
+                    )
             if plausible:
                 mon.accept(t, m)
         if sample.alpha_valid and math.isfinite(sample.alpha):
@@ -467,7 +497,7 @@ class DeployStateMachine:
             if self.alpha.accept(t, a):
                 self.envelope.add(t, a)
 
-    def step(self, step: int, time: float, sample=None) -> list[Command]:
+    def step(self, step: int, time: float, sample: SensedAirData | None = None) -> list[Command]:
         """One physics step: feed the sample (if any), then run a logic tick if this is one."""
         if sample is not None:
             self.on_air_data(sample)
@@ -491,8 +521,10 @@ class DeployStateMachine:
         for mon in (self.mach, self.alpha):
             if mon.healthy and mon.age(time, self.start_time) > self.p.staleness_limit_s:
                 since = "the start" if mon.time is None else f"t={mon.time:.2f} s"
-                mon.fault = (f"{mon.name} stale: no valid sample since {since} "
-                             f"(> {self.p.staleness_limit_s:g} s) at t={time:.2f} s")
+                mon.fault = (
+                    f"{mon.name} stale: no valid sample since {since} "
+                    f"(> {self.p.staleness_limit_s:g} s) at t={time:.2f} s"
+                )
             if mon.fault is not None and mon.name not in self._reported:
                 self._reported.add(mon.name)
                 self.faults.append(mon.fault)
@@ -515,8 +547,16 @@ class DeployStateMachine:
             return  # latched: never twice
         if next_state != self.state:
             self._enter(next_state, reason)
-        command = Command(kind, reason, self.state.value, self.mach.value, self.alpha.value,
-                          self.envelope_value(), self.time, self.step_index)
+        command = Command(
+            kind,
+            reason,
+            self.state.value,
+            self.mach.value,
+            self.alpha.value,
+            self.envelope_value(),
+            self.time,
+            self.step_index,
+        )
         self.commands.append(command)
         self._new.append(command)
         if kind == CommandType.SIAD_DEPLOY:
@@ -530,21 +570,25 @@ class DeployStateMachine:
 
     def _cruise(self) -> None:
         if self._mach_gate("arm", self.p.siad_arm_mach):
-            self._enter(State.SIAD_ARMED, f"sensed Mach {self.mach.value:.3f} <= "
-                                          f"{self.p.siad_arm_mach:g}")
+            self._enter(State.SIAD_ARMED, f"sensed Mach {self.mach.value:.3f} <= {self.p.siad_arm_mach:g}")
 
     def _siad_armed(self) -> None:
         p = self.p
         if self._mach_gate("siad", p.siad_mach):
-            self._issue(CommandType.SIAD_DEPLOY,
-                        f"siad_mach: sensed Mach {self.mach.value:.3f} <= {p.siad_mach:g} on "
-                        f"{p.siad_persistence} consecutive ticks", State.SIAD_DEPLOYED)
+            self._issue(
+                CommandType.SIAD_DEPLOY,
+                f"siad_mach: sensed Mach {self.mach.value:.3f} <= {p.siad_mach:g} on "
+                f"{p.siad_persistence} consecutive ticks",
+                State.SIAD_DEPLOYED,
+            )
 
     def _siad_deployed(self) -> None:
         p = self.p
         if self._mach_gate("chute_arm", p.chute_window_max_mach):
-            self._enter(State.CHUTE_ARMED, f"sensed Mach {self.mach.value:.3f} <= window top "
-                                           f"{p.chute_window_max_mach:g}")
+            self._enter(
+                State.CHUTE_ARMED,
+                f"sensed Mach {self.mach.value:.3f} <= window top {p.chute_window_max_mach:g}",
+            )
 
     def _chute_armed(self) -> None:
         p = self.p
@@ -555,11 +599,15 @@ class DeployStateMachine:
         envelope = self.envelope_value()
         reason = None
         if p.policy in ALPHA_POLICIES and not self.alpha.healthy:
-            reason = (f"alpha_lost: alpha guard blind ({self.alpha.fault}); opening inside the "
-                      f"window at sensed Mach {mach:.3f}")
+            reason = (
+                f"alpha_lost: alpha guard blind ({self.alpha.fault}); opening inside the "
+                f"window at sensed Mach {mach:.3f}"
+            )
         elif p.policy in ALPHA_POLICIES and envelope >= self._alpha_guard_rad:
-            reason = (f"alpha_guard: sensed alpha envelope {envelope / DEG:.2f} deg >= "
-                      f"{p.alpha_guard_deg:g} deg at sensed Mach {mach:.3f}")
+            reason = (
+                f"alpha_guard: sensed alpha envelope {envelope / DEG:.2f} deg >= "
+                f"{p.alpha_guard_deg:g} deg at sensed Mach {mach:.3f}"
+            )
         elif p.policy in MACH_POLICIES and target:
             reason = f"mach_target: sensed Mach {mach:.3f} <= {p.mach_target:g}"
         elif floor:
@@ -569,16 +617,25 @@ class DeployStateMachine:
 
     def _safe(self) -> None:
         p = self.p
-        if self.siad_time is None and self.time - self.start_time >= p.siad_backup_time_s - 1e-9:
-            self._issue(CommandType.SIAD_DEPLOY,
-                        f"backup_timer: {self.time - self.start_time:.2f} s >= "
-                        f"siad_backup_time_s {p.siad_backup_time_s:g} s (SAFE)", State.SAFE)
-        if self.siad_time is not None and self.chute_time is None \
-                and self.time - self.siad_time >= p.chute_backup_delay_s - 1e-9:
-            self._issue(CommandType.PARACHUTE_DEPLOY,
-                        f"backup_timer: {self.time - self.siad_time:.2f} s after the SIAD command "
-                        f">= chute_backup_delay_s {p.chute_backup_delay_s:g} s (SAFE)",
-                        State.CHUTE_DEPLOYED)
+        start = self.start_time if self.start_time is not None else self.time
+        if self.siad_time is None and self.time - start >= p.siad_backup_time_s - 1e-9:
+            self._issue(
+                CommandType.SIAD_DEPLOY,
+                f"backup_timer: {self.time - start:.2f} s >= "
+                f"siad_backup_time_s {p.siad_backup_time_s:g} s (SAFE)",
+                State.SAFE,
+            )
+        if (
+            self.siad_time is not None
+            and self.chute_time is None
+            and self.time - self.siad_time >= p.chute_backup_delay_s - 1e-9
+        ):
+            self._issue(
+                CommandType.PARACHUTE_DEPLOY,
+                f"backup_timer: {self.time - self.siad_time:.2f} s after the SIAD command "
+                f">= chute_backup_delay_s {p.chute_backup_delay_s:g} s (SAFE)",
+                State.CHUTE_DEPLOYED,
+            )
 
     def _done(self) -> None:
         pass
@@ -604,10 +661,15 @@ class DeployStateMachine:
         start = self.start_time if self.start_time is not None else self.time
         stale = any(m.age(self.time, start) > self.p.staleness_limit_s for m in (self.mach, self.alpha))
         return DeployStatus(
-            step=self.step_index, time=self.time, state=self.state.value,
-            sensed_mach=self.mach.value, sensed_alpha_envelope=self.envelope_value(),
-            input_stale=stale, siad_commanded=self.siad_commanded,
+            step=self.step_index,
+            time=self.time,
+            state=self.state.value,
+            sensed_mach=self.mach.value,
+            sensed_alpha_envelope=self.envelope_value(),
+            input_stale=stale,
+            siad_commanded=self.siad_commanded,
             parachute_commanded=self.parachute_commanded,
             siad_command_time=math.nan if self.siad_time is None else self.siad_time,
             parachute_command_time=math.nan if self.chute_time is None else self.chute_time,
-            fault=self.faults[-1] if self.faults else "")
+            fault=self.faults[-1] if self.faults else "",
+        )

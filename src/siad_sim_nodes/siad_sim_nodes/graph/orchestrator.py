@@ -33,14 +33,21 @@ from pathlib import Path
 
 import yaml
 
-from ..interface import topics
 from ..errors import ConfigurationError, SiadSimError
+from ..interface import topics
 
 SIM_NODES = ("clock", "trajectory", "aero", "attitude", "sensors")
-NODE_NAMES = {"clock": "siad_clock", "trajectory": "siad_trajectory", "aero": "siad_aero",
-              "attitude": "siad_attitude", "sensors": "siad_sensors",
-              "deploy_logic": "siad_deploy_logic", "recorder": "siad_recorder",
-              "rerun_bridge": "siad_rerun_bridge", "sensor_replay": "siad_sensors"}
+NODE_NAMES = {
+    "clock": "siad_clock",
+    "trajectory": "siad_trajectory",
+    "aero": "siad_aero",
+    "attitude": "siad_attitude",
+    "sensors": "siad_sensors",
+    "deploy_logic": "siad_deploy_logic",
+    "recorder": "siad_recorder",
+    "rerun_bridge": "siad_rerun_bridge",
+    "sensor_replay": "siad_sensors",
+}
 PARTICIPANTS = ("trajectory", "aero", "attitude", "sensors", "deploy_logic")
 SUBSCRIBERS = {
     # topic: nodes that subscribe to it (the recorder records every topic; see topics.TYPES;
@@ -95,33 +102,55 @@ def node_parameters(spec, options: RunOptions, stats_dir: Path, bag_dir: Path) -
     expected = [f"{t}={n}" for t, n in subscribers.items()]
 
     def common(name):
-        return {"rate_hz": rate, "expected_subscribers": list(expected),
-                "stats_file": str(stats_dir / f"{name}.json")}
+        return {
+            "rate_hz": rate,
+            "expected_subscribers": list(expected),
+            "stats_file": str(stats_dir / f"{name}.json"),
+        }
 
     damping = case.damping
     params = {
-        "siad_clock": {**common("clock"), "participants": [NODE_NAMES[p] for p in PARTICIPANTS],
-                       "ack_timeout_s": options.ack_timeout_s},
-        "siad_trajectory": {**common("trajectory"),
-                            "initial_mach": case.initial.mach, "initial_altitude": case.initial.altitude,
-                            "initial_flight_path_angle_deg": case.initial.flight_path_angle_deg,
-                            "mach_floor": case.end.mach_floor, "min_altitude": case.end.min_altitude,
-                            "max_time": case.end.max_time, "parachute_margin_s": spec.chute_margin_s,
-                            "atmosphere": case.atmosphere, "density_scale": case.density_scale,
-                            "atmosphere_table": case.atmosphere_table or ""},
-        "siad_aero": {**common("aero"), "siad": case.siad or "none",
-                      "cmq_max_enabled": damping.cmq_max is not None,
-                      "cmq_max": damping.cmq_max if damping.cmq_max is not None else 2.7,
-                      "cmq_scale": damping.scale, "cmq_delta_mach": damping.delta_mach,
-                      "cmq_delta_alpha_deg": damping.delta_alpha_deg,
-                      "inflation_duration": case.inflation_duration,
-                      "initial_alpha_deg": case.initial.alpha_deg},
-        "siad_attitude": {**common("attitude"), "initial_alpha_deg": case.initial.alpha_deg,
-                          "initial_alpha_dot_deg": case.initial.alpha_dot_deg,
-                          "alpha_limit_deg": case.alpha_limit_deg},
+        "siad_clock": {
+            **common("clock"),
+            "participants": [NODE_NAMES[p] for p in PARTICIPANTS],
+            "ack_timeout_s": options.ack_timeout_s,
+        },
+        "siad_trajectory": {
+            **common("trajectory"),
+            "initial_mach": case.initial.mach,
+            "initial_altitude": case.initial.altitude,
+            "initial_flight_path_angle_deg": case.initial.flight_path_angle_deg,
+            "mach_floor": case.end.mach_floor,
+            "min_altitude": case.end.min_altitude,
+            "max_time": case.end.max_time,
+            "parachute_margin_s": spec.chute_margin_s,
+            "atmosphere": case.atmosphere,
+            "density_scale": case.density_scale,
+            "atmosphere_table": case.atmosphere_table or "",
+        },
+        "siad_aero": {
+            **common("aero"),
+            "siad": case.siad or "none",
+            "cmq_max_enabled": damping.cmq_max is not None,
+            "cmq_max": damping.cmq_max if damping.cmq_max is not None else 2.7,
+            "cmq_scale": damping.scale,
+            "cmq_delta_mach": damping.delta_mach,
+            "cmq_delta_alpha_deg": damping.delta_alpha_deg,
+            "inflation_duration": case.inflation_duration,
+            "initial_alpha_deg": case.initial.alpha_deg,
+        },
+        "siad_attitude": {
+            **common("attitude"),
+            "initial_alpha_deg": case.initial.alpha_deg,
+            "initial_alpha_dot_deg": case.initial.alpha_dot_deg,
+            "alpha_limit_deg": case.alpha_limit_deg,
+        },
         "siad_sensors": {**common("sensors"), **_ros_values(sensors.to_parameters(), drop=("dt",))},
-        "siad_deploy_logic": {**common("deploy_logic"), "use_sim_time": True,
-                              **_ros_values(logic.to_parameters(), drop=("physics_dt",))},
+        "siad_deploy_logic": {
+            **common("deploy_logic"),
+            "use_sim_time": True,
+            **_ros_values(logic.to_parameters(), drop=("physics_dt",)),
+        },
         "siad_recorder": {"output_dir": str(bag_dir), "flush_interval_s": options.recorder_flush_s},
     }
     if options.rerun:
@@ -135,6 +164,7 @@ def node_parameters(spec, options: RunOptions, stats_dir: Path, bag_dir: Path) -
 def default_parameters() -> dict:
     """node_parameters of the default scenario without the run-specific paths."""
     from ..config.scenario import default_scenario
+
     spec = default_scenario().nominal()
     params = node_parameters(spec, RunOptions(out_dir=Path("DIR")), Path("DIR/stats"), Path("DIR/bag"))
     for values in params.values():
@@ -143,8 +173,15 @@ def default_parameters() -> dict:
     return params
 
 
-BRIDGE_TOPICS = (topics.PITCH, topics.AIR_DATA, topics.TRAJECTORY, topics.AERO,
-                 topics.DEPLOY_COMMAND, topics.VEHICLE_EVENTS, topics.DEPLOY_STATUS)
+BRIDGE_TOPICS = (
+    topics.PITCH,
+    topics.AIR_DATA,
+    topics.TRAJECTORY,
+    topics.AERO,
+    topics.DEPLOY_COMMAND,
+    topics.VEHICLE_EVENTS,
+    topics.DEPLOY_STATUS,
+)
 
 
 def _ros_values(values: dict, drop=()) -> dict:
@@ -174,18 +211,21 @@ class Supervisor:
         from siad_msgs.msg import RecorderStatus, VehicleEvent
 
         from ..nodes.lockstep import qos_for
+
         self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node("siad_supervisor", context=self.context, start_parameter_services=False,
-                         enable_rosout=False)
+        rclpy.init(context=self.context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node(
+            "siad_supervisor", context=self.context, start_parameter_services=False, enable_rosout=False
+        )
         self.events = []
         self.recorder_counts = None
         self.on_event = on_event
-        self.node.create_subscription(VehicleEvent, topics.VEHICLE_EVENTS, self._event,
-                                      qos_for(topics.VEHICLE_EVENTS))
-        status_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.node.create_subscription(
+            VehicleEvent, topics.VEHICLE_EVENTS, self._event, qos_for(topics.VEHICLE_EVENTS)
+        )
+        status_qos = QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+        )
         self.node.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self._status, status_qos)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -214,8 +254,11 @@ class DomainLock:
         directory = Path("/tmp/siad-sim-domains")
         directory.mkdir(exist_ok=True)
         start = os.getpid() % len(DOMAIN_RANGE)
-        candidates = [wanted] if wanted is not None else \
-            [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
+        candidates = (
+            [wanted]
+            if wanted is not None
+            else [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
+        )
         for domain in candidates:
             handle = open(directory / f"{domain}.lock", "w")
             try:
@@ -226,8 +269,9 @@ class DomainLock:
             self.domain, self._handle = domain, handle
             return
         if wanted is not None:
-            raise ConfigurationError(f"--ros-domain {wanted}: another siad-sim run holds it; "
-                                     "accepted is a free domain id")
+            raise ConfigurationError(
+                f"--ros-domain {wanted}: another siad-sim run holds it; accepted is a free domain id"
+            )
         raise SiadSimError(f"no free ROS domain in {DOMAIN_RANGE.start}-{DOMAIN_RANGE.stop - 1}")
 
     def release(self):
@@ -261,8 +305,11 @@ class Run:
     # -- processes ---------------------------------------------------------------------------------
     def layout(self):
         if self.options.replay_sensors:
-            return [("sim", ("clock", "sensor_replay")), ("deploy_logic", ("deploy_logic",)),
-                    ("recorder", ("recorder",))]
+            return [
+                ("sim", ("clock", "sensor_replay")),
+                ("deploy_logic", ("deploy_logic",)),
+                ("recorder", ("recorder",)),
+            ]
         if self.options.process_per_node:
             groups = [(n, (n,)) for n in SIM_NODES]
         else:
@@ -289,9 +336,14 @@ class Run:
         for name, nodes in sorted(self.layout(), key=lambda g: g[0] != "recorder"):
             log = logs / f"{name}.log"
             handle = open(log, "w")
-            process = subprocess.Popen(self.command(nodes, params_file), env=env, stdout=handle,
-                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                       preexec_fn=_die_with_parent)
+            process = subprocess.Popen(
+                self.command(nodes, params_file),
+                env=env,
+                stdout=handle,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                preexec_fn=_die_with_parent,
+            )
             handle.close()
             self.children.append(Child(name, nodes, process, log))
 
@@ -329,15 +381,22 @@ class Run:
         self.out.mkdir(parents=True, exist_ok=True)
         stats_dir, bag_dir = self.out / "stats", self.out / "bag"
         if bag_dir.exists() and any(bag_dir.iterdir()):
-            raise ConfigurationError(f"--out {self.out}: holds a recording already; accepted is a "
-                                     "new or empty folder")
+            raise ConfigurationError(
+                f"--out {self.out}: holds a recording already; accepted is a new or empty folder"
+            )
         params_file = self.out / "params.yaml"
-        params_file.write_text(yaml.safe_dump(node_parameters(self.spec, self.options, stats_dir, bag_dir),
-                                              sort_keys=False))
+        params_file.write_text(
+            yaml.safe_dump(node_parameters(self.spec, self.options, stats_dir, bag_dir), sort_keys=False)
+        )
         lock = DomainLock(self.options.ros_domain)
         env = os.environ.copy()
-        env.update({"ROS_DOMAIN_ID": str(lock.domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-                    "PYTHONUNBUFFERED": "1"})
+        env.update(
+            {
+                "ROS_DOMAIN_ID": str(lock.domain),
+                "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                "PYTHONUNBUFFERED": "1",
+            }
+        )
         env.update(self.options.extra_env)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         started = time.monotonic()
@@ -350,18 +409,31 @@ class Run:
             for s in handlers:
                 signal.signal(s, self._on_signal)
             self.start(env, params_file)
-            (self.out / "processes.json").write_text(json.dumps(
-                {"ros_domain": lock.domain, "orchestrator": os.getpid(),
-                 "processes": {c.name: {"pid": c.process.pid, "nodes": [NODE_NAMES[n] for n in c.nodes]}
-                               for c in self.children}}, indent=2) + "\n")
+            (self.out / "processes.json").write_text(
+                json.dumps(
+                    {
+                        "ros_domain": lock.domain,
+                        "orchestrator": os.getpid(),
+                        "processes": {
+                            c.name: {"pid": c.process.pid, "nodes": [NODE_NAMES[n] for n in c.nodes]}
+                            for c in self.children
+                        },
+                    },
+                    indent=2,
+                )
+                + "\n"
+            )
             fault = self.supervise(stats_dir)
             sim = [c for c in self.children if c.name not in ("recorder", "rerun_bridge")]
             self.signal(sim, signal.SIGINT)  # phase 1: write stats, keep serving the recorder
             published = self.published_counts(self.wait_for_stats(stats_dir, sim))
             self.wait_for_recorder(published, timeout=3.0 if self.interrupted else 20.0)
             self.stop(sim, signal.SIGTERM)  # phase 2: exit
-            self.stop([c for c in self.children if c.name in ("recorder", "rerun_bridge")],
-                      signal.SIGINT, grace=15.0)
+            self.stop(
+                [c for c in self.children if c.name in ("recorder", "rerun_bridge")],
+                signal.SIGINT,
+                grace=15.0,
+            )
         finally:
             self.kill_all()
             for s, h in handlers.items():
@@ -369,8 +441,9 @@ class Run:
             self.events = list(self.supervisor.events)
             self.supervisor.close()
             lock.release()
-        summary = self.summarize(stats_dir, bag_dir, published, fault, time.monotonic() - started,
-                                 lock.domain)
+        summary = self.summarize(
+            stats_dir, bag_dir, published, fault, time.monotonic() - started, lock.domain
+        )
         (self.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
         return summary
 
@@ -399,8 +472,7 @@ class Run:
 
     def wait_for_stats(self, stats_dir: Path, children, timeout=3.0) -> Path:
         """Until every node of the living CHILDREN has written its stats (phase 1)."""
-        wanted = [stats_dir / f"{n}.json" for c in children if c.process.poll() is None
-                  for n in c.nodes]
+        wanted = [stats_dir / f"{n}.json" for c in children if c.process.poll() is None for n in c.nodes]
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not all(p.exists() for p in wanted):
             self.supervisor.spin(0.02)
@@ -409,7 +481,7 @@ class Run:
     def describe_exit(self, child, status):
         tail = ""
         try:
-            lines = [l for l in child.log.read_text().splitlines() if l.strip()]
+            lines = [line for line in child.log.read_text().splitlines() if line.strip()]
             tail = lines[-1] if lines else ""
         except OSError:
             pass
@@ -432,8 +504,9 @@ class Run:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             received = self.supervisor.recorder_counts
-            if received is not None and all(received.get(t, 0) >= n for t, n in published.items()
-                                            if t in topics.TYPES):
+            if received is not None and all(
+                received.get(t, 0) >= n for t, n in published.items() if t in topics.TYPES
+            ):
                 return True
             if self.child("recorder").process.poll() is not None:
                 return False
@@ -442,14 +515,20 @@ class Run:
 
     def _print_event(self, msg):
         from siad_msgs.msg import VehicleEvent
-        names = {VehicleEvent.SIAD_INFLATION_START: "SIAD inflation start",
-                 VehicleEvent.SIAD_INFLATED: "SIAD inflated",
-                 VehicleEvent.PARACHUTE_DEPLOYED: "parachute deployed",
-                 VehicleEvent.RUN_END: "run end",
-                 VehicleEvent.ALPHA_LIMIT_EXCEEDED: "|alpha| limit exceeded"}
-        sys.stderr.write(f"  t = {msg.sim_time:7.2f} s  Mach {msg.true_mach:5.3f}  "
-                         f"{names.get(msg.event, msg.event)}: {msg.detail}\n")
+
+        names = {
+            VehicleEvent.SIAD_INFLATION_START: "SIAD inflation start",
+            VehicleEvent.SIAD_INFLATED: "SIAD inflated",
+            VehicleEvent.PARACHUTE_DEPLOYED: "parachute deployed",
+            VehicleEvent.RUN_END: "run end",
+            VehicleEvent.ALPHA_LIMIT_EXCEEDED: "|alpha| limit exceeded",
+        }
+        sys.stderr.write(
+            f"  t = {msg.sim_time:7.2f} s  Mach {msg.true_mach:5.3f}  "
+            f"{names.get(msg.event, msg.event)}: {msg.detail}\n"
+        )
 
     def summarize(self, stats_dir, bag_dir, published, fault, wall, domain) -> dict:
         from .summary import build_summary
+
         return build_summary(self, stats_dir, bag_dir, published, fault, wall, domain)

@@ -38,11 +38,20 @@ def ros_environment(base: dict | None = None) -> dict:
     prepend("AMENT_PREFIX_PATH", install / "siad_msgs", install / "siad_sim_nodes", venv)
     prepend("PYTHONPATH", install / "siad_msgs" / "lib" / "python3.11" / "site-packages")
     prepend("PATH", venv / "bin")
-    env.update({"VIRTUAL_ENV": str(venv), "_ROS_WHEELS_BOOTSTRAP_COMPLETE": "1", MARKER: "1",
-                "ROS_VERSION": "2", "ROS_PYTHON_VERSION": "3", "ROS_DISTRO": "kilted"})
+    env.update(
+        {
+            "VIRTUAL_ENV": str(venv),
+            "_ROS_WHEELS_BOOTSTRAP_COMPLETE": "1",
+            MARKER: "1",
+            "ROS_VERSION": "2",
+            "ROS_PYTHON_VERSION": "3",
+            "ROS_DISTRO": "kilted",
+        }
+    )
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    env.setdefault("FASTDDS_DEFAULT_PROFILES_FILE",
-                   str(root / "src" / "siad_sim_nodes" / "config" / "fastdds.xml"))
+    env.setdefault(
+        "FASTDDS_DEFAULT_PROFILES_FILE", str(root / "src" / "siad_sim_nodes" / "config" / "fastdds.xml")
+    )
     return env
 
 

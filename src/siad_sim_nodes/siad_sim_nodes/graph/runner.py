@@ -16,8 +16,8 @@ import struct
 import tempfile
 from pathlib import Path
 
-from ..interface import topics
 from ..campaign.engine import RunObservation, observation_from_records
+from ..interface import topics
 
 # Fixed CDR layouts after the 4-byte header and the 8-byte stamp (msgs/README.md):
 _TRAJECTORY = struct.Struct("<Qdd")  # step, time, mach
@@ -27,6 +27,7 @@ _PITCH = struct.Struct("<Qdddd")  # step, alpha, alpha_dot, alpha_deg, alpha_env
 def truth_by_step(bag_dir: Path):
     """{step: (true Mach, alpha rad, alpha envelope rad)} from a recording."""
     from ..recording.bag import open_bag
+
     bag = open_bag(bag_dir)
     mach, pitch = {}, {}
     for message in bag.messages([topics.TRAJECTORY, topics.PITCH]):
@@ -40,14 +41,17 @@ def truth_by_step(bag_dir: Path):
 
 
 def run_campaign_case(spec, keep_dir: str | None = None) -> RunObservation:
+    import os
+
     from .orchestrator import Run, RunOptions
     from .rosenv import ros_environment
-    import os
+
     os.environ.update(ros_environment())  # child processes need the ROS environment
     tmp = Path(keep_dir) if keep_dir else Path(tempfile.mkdtemp(prefix="siad-graph-run-"))
     try:
-        summary = Run(spec, RunOptions(out_dir=tmp / f"run-{spec.index:05d}", quiet=True,
-                                       write_rrd=False)).execute()
+        summary = Run(
+            spec, RunOptions(out_dir=tmp / f"run-{spec.index:05d}", quiet=True, write_rrd=False)
+        ).execute()
         out = Path(summary["bag"]).parent
         if summary["status"] != "ok":
             return RunObservation(end_reason=f"error: {summary['fault']}", engine="ros-graph")
@@ -62,9 +66,16 @@ def run_campaign_case(spec, keep_dir: str | None = None) -> RunObservation:
         m10 = summary["mach_alpha_10"]
         if m10 is not None and summary["time_alpha_10_s"] > end_time + 1e-12:
             m10 = None
-        return observation_from_records(stats["commands"], stats["history"], stats["faults"],
-                                        lambda step: truth[step], end_reason, end_step, end_time,
-                                        m10)
+        return observation_from_records(
+            stats["commands"],
+            stats["history"],
+            stats["faults"],
+            lambda step: truth[step],
+            end_reason,
+            end_step,
+            end_time,
+            m10,
+        )
     finally:
         if not keep_dir:
             shutil.rmtree(tmp, ignore_errors=True)

@@ -11,8 +11,13 @@ import numpy as np
 
 from ..interface import topics
 
-EVENT_NAMES = {1: "SIAD_INFLATION_START", 2: "SIAD_INFLATED", 3: "PARACHUTE_DEPLOYED",
-               4: "RUN_END", 5: "ALPHA_LIMIT_EXCEEDED"}
+EVENT_NAMES = {
+    1: "SIAD_INFLATION_START",
+    2: "SIAD_INFLATED",
+    3: "PARACHUTE_DEPLOYED",
+    4: "RUN_END",
+    5: "ALPHA_LIMIT_EXCEEDED",
+}
 COMMAND_NAMES = {1: "SIAD_DEPLOY", 2: "PARACHUTE_DEPLOY"}
 _PITCH = struct.Struct("<iIQdd")  # stamp.sec, stamp.nanosec, step, alpha, alpha_dot (after CDR header)
 
@@ -20,6 +25,7 @@ _PITCH = struct.Struct("<iIQdd")  # stamp.sec, stamp.nanosec, step, alpha, alpha
 def pitch_history(bag_dir: Path):
     """(time s, alpha rad) arrays of /attitude/pitch from a recording (fixed CDR layout)."""
     from ..recording.bag import open_bag
+
     times, alphas = [], []
     for message in open_bag(bag_dir).messages([topics.PITCH]):
         sec, nsec, _step, alpha, _rate = _PITCH.unpack_from(message.data, 4)
@@ -33,8 +39,9 @@ def _nan_to_none(value):
     return None if value is None or (isinstance(value, float) and not math.isfinite(value)) else value
 
 
-def build_summary(run, stats_dir: Path, bag_dir: Path, published: dict, fault, wall: float,
-                  domain: int) -> dict:
+def build_summary(
+    run, stats_dir: Path, bag_dir: Path, published: dict, fault, wall: float, domain: int
+) -> dict:
     stats = {}
     for path in sorted(Path(stats_dir).glob("*.json")):
         try:
@@ -49,6 +56,7 @@ def build_summary(run, stats_dir: Path, bag_dir: Path, published: dict, fault, w
     alpha_t = alpha_v = None
     try:
         from ..recording.bag import open_bag
+
         bag = open_bag(bag_dir)
         recorded = {t: info.message_count for t, info in bag.topics.items()}
         alpha_t, alpha_v = pitch_history(bag_dir)
@@ -64,17 +72,24 @@ def build_summary(run, stats_dir: Path, bag_dir: Path, published: dict, fault, w
     for e in sorted(run.events, key=lambda e: (e.sim_time, e.event)):
         if e.event == 5 and mach_alpha_10 is None:
             mach_alpha_10, time_alpha_10 = float(e.true_mach), float(e.sim_time)
-        events.append({
-            "event": EVENT_NAMES.get(e.event, str(e.event)), "detail": e.detail,
-            "sim_time_s": float(e.sim_time), "step": int(e.step),
-            "true_mach": _nan_to_none(float(e.true_mach)),
-            "sensed_mach": _nan_to_none(float(e.sensed_mach)),
-            "alpha_deg": true_alpha_deg(float(e.sim_time)),
-            "sensed_alpha_deg": _nan_to_none(math.degrees(e.alpha)) if e.event in (1, 3) else None,
-        })
+        events.append(
+            {
+                "event": EVENT_NAMES.get(e.event, str(e.event)),
+                "detail": e.detail,
+                "sim_time_s": float(e.sim_time),
+                "step": int(e.step),
+                "true_mach": _nan_to_none(float(e.true_mach)),
+                "sensed_mach": _nan_to_none(float(e.sensed_mach)),
+                "alpha_deg": true_alpha_deg(float(e.sim_time)),
+                "sensed_alpha_deg": _nan_to_none(math.degrees(e.alpha)) if e.event in (1, 3) else None,
+            }
+        )
     status = "ok" if fault is None else ("interrupted" if run.interrupted else "fault")
-    counts_match = bool(recorded) and bool(published) and all(recorded.get(t, 0) == n for t, n in published.items()
-                                          if t in topics.TYPES)
+    counts_match = (
+        bool(recorded)
+        and bool(published)
+        and all(recorded.get(t, 0) == n for t, n in published.items() if t in topics.TYPES)
+    )
     return {
         "status": status,
         "fault": fault,
@@ -92,9 +107,15 @@ def build_summary(run, stats_dir: Path, bag_dir: Path, published: dict, fault, w
         "recording_complete": counts_match,
         "recording_error": recording_error,
         "mode": "process-per-node" if run.options.process_per_node else "composed",
-        "processes": [{"name": c.name, "pid": c.process.pid,
-                       "nodes": [n for n in c.nodes], "exit_status": c.process.returncode}
-                      for c in run.children],
+        "processes": [
+            {
+                "name": c.name,
+                "pid": c.process.pid,
+                "nodes": [n for n in c.nodes],
+                "exit_status": c.process.returncode,
+            }
+            for c in run.children
+        ],
         "node_busy_s": {name: s.get("busy_seconds") for name, s in stats.items()},
         "ros_domain": domain,
         "bag": str(bag_dir),

@@ -12,16 +12,20 @@ tick before k, with every command that status announces.
 
 from __future__ import annotations
 
+from siad_msgs.msg import (
+    AeroCoefficients,
+    DeployCommand,
+    DeployLogicStatus,
+    PitchState,
+    TrajectoryState,
+    VehicleEvent,
+)
 
-
-from siad_msgs.msg import (AeroCoefficients, DeployCommand, DeployLogicStatus, PitchState,
-                           TrajectoryState, VehicleEvent)
-
-from ..interface import topics
 from ..core.damping import DampingParameterization
-from ..errors import ConfigurationError
 from ..core.pitch import DEG
 from ..core.vehicle import CONFIG_SIAD, Vehicle, inflation_fraction
+from ..errors import ConfigurationError
+from ..interface import topics
 from .lockstep import LockstepNode, ParameterError, declare, finite, run_nodes, to_stamp
 
 NAN = float("nan")
@@ -30,25 +34,35 @@ NAN = float("nan")
 class AeroNode(LockstepNode):
     def __init__(self, **kwargs):
         super().__init__("siad_aero", **kwargs)
-        siad = declare(self, "siad", "isotensoid",
-                       lambda v: v in ("isotensoid", "tension_cone", "none", "iso", "tc"),
-                       "isotensoid, tension_cone or none")
+        siad = declare(
+            self,
+            "siad",
+            "isotensoid",
+            lambda v: v in ("isotensoid", "tension_cone", "none", "iso", "tc"),
+            "isotensoid, tension_cone or none",
+        )
         cap_enabled = declare(self, "cmq_max_enabled", False)
         try:
             damping = DampingParameterization(
                 cmq_max=declare(self, "cmq_max", 2.7, finite(-1.0, 10.0), "a number in [-1, 10]")
-                if cap_enabled else None,
+                if cap_enabled
+                else None,
                 scale=declare(self, "cmq_scale", 1.0, finite(0.0, 10.0), "a number in [0, 10]"),
                 delta_mach=declare(self, "cmq_delta_mach", 0.0, finite(-3.0, 3.0), "a number in [-3, 3]"),
-                delta_alpha_deg=declare(self, "cmq_delta_alpha_deg", 0.0, finite(0.0, 20.0),
-                                        "an angle in [0, 20] deg"))
-            self.vehicle = Vehicle(None if siad == "none" else siad, damping,
-                                   declare(self, "inflation_duration", 1.0, finite(0.0, 30.0),
-                                           "a time in [0, 30] s"))
+                delta_alpha_deg=declare(
+                    self, "cmq_delta_alpha_deg", 0.0, finite(0.0, 20.0), "an angle in [0, 20] deg"
+                ),
+            )
+            self.vehicle = Vehicle(
+                None if siad == "none" else siad,
+                damping,
+                declare(self, "inflation_duration", 1.0, finite(0.0, 30.0), "a time in [0, 30] s"),
+            )
         except ConfigurationError as exc:
             raise ParameterError(f"node siad_aero: {exc}") from None
-        self.alpha0 = declare(self, "initial_alpha_deg", 2.0, finite(-90.0, 90.0),
-                              "an angle in [-90, 90] deg") * DEG
+        self.alpha0 = (
+            declare(self, "initial_alpha_deg", 2.0, finite(-90.0, 90.0), "an angle in [-90, 90] deg") * DEG
+        )
         self.wait_for_deploy_logic = declare(self, "wait_for_deploy_logic", True)
         self.alpha_step = self.vehicle.damping.alpha_step_deg * DEG
         self.pub = self.make_publisher(AeroCoefficients, topics.AERO)
@@ -69,8 +83,6 @@ class AeroNode(LockstepNode):
         self.parachute_time = None
         self.inflated_reported = False
         self.previous_mach = NAN
-
-
 
     def on_command(self, msg):
         self.commands.append(msg)
@@ -101,49 +113,101 @@ class AeroNode(LockstepNode):
     def apply_commands(self, k: int):
         """Apply, in issue order, the commands issued before step k (they act from k on)."""
         t = k * self.dt
-        while self.commands_applied < len(self.commands) \
-                and self.commands[self.commands_applied].sim_time < t - 1e-9:
+        while (
+            self.commands_applied < len(self.commands)
+            and self.commands[self.commands_applied].sim_time < t - 1e-9
+        ):
             cmd = self.commands[self.commands_applied]
             self.commands_applied += 1
-            if cmd.command == DeployCommand.SIAD_DEPLOY and self.deploy_time is None \
-                    and self.vehicle.siad is not None:
+            if (
+                cmd.command == DeployCommand.SIAD_DEPLOY
+                and self.deploy_time is None
+                and self.vehicle.siad is not None
+            ):
                 self.deploy_time = cmd.sim_time
-                self.event(k, VehicleEvent.SIAD_INFLATION_START, f"command: {cmd.reason}",
-                           cmd.sim_time, cmd.sensed_mach, cmd.sensed_alpha)
+                self.event(
+                    k,
+                    VehicleEvent.SIAD_INFLATION_START,
+                    f"command: {cmd.reason}",
+                    cmd.sim_time,
+                    cmd.sensed_mach,
+                    cmd.sensed_alpha,
+                )
             elif cmd.command == DeployCommand.PARACHUTE_DEPLOY and self.parachute_time is None:
                 self.parachute_time = cmd.sim_time
-                self.event(k, VehicleEvent.PARACHUTE_DEPLOYED, f"command: {cmd.reason}",
-                           cmd.sim_time, cmd.sensed_mach, cmd.sensed_alpha)
+                self.event(
+                    k,
+                    VehicleEvent.PARACHUTE_DEPLOYED,
+                    f"command: {cmd.reason}",
+                    cmd.sim_time,
+                    cmd.sensed_mach,
+                    cmd.sensed_alpha,
+                )
 
     def event(self, k, kind, detail, sim_time, sensed_mach, alpha):
         """A command event; true Mach is that of the command's step (the previous step)."""
-        self.send(topics.VEHICLE_EVENTS, VehicleEvent(
-            stamp=to_stamp(sim_time), step=k, event=kind, detail=detail, sim_time=sim_time,
-            true_mach=self.previous_mach, sensed_mach=sensed_mach, alpha=alpha))
+        self.send(
+            topics.VEHICLE_EVENTS,
+            VehicleEvent(
+                stamp=to_stamp(sim_time),
+                step=k,
+                event=kind,
+                detail=detail,
+                sim_time=sim_time,
+                true_mach=self.previous_mach,
+                sensed_mach=sensed_mach,
+                alpha=alpha,
+            ),
+        )
 
     def publish_coefficients(self, k: int, traj, alpha: float):
         t = k * self.dt
         fraction = inflation_fraction(t, self.deploy_time, self.vehicle.inflation_duration)
         state = self.vehicle.aero_state(traj.mach, fraction)
         cmq = self.vehicle.damping.curve(state.cmq_slice, alpha)
-        self.send(topics.AERO, AeroCoefficients(
-            stamp=to_stamp(t), step=k, configuration=state.configuration,
-            siad_type=self.vehicle.siad_name, inflation_fraction=state.inflation_fraction,
-            cd=state.cd, cl_alpha=state.cl_alpha, cm_alpha=state.cm_alpha, cmq=cmq,
-            reference_diameter=state.reference_diameter, reference_area=state.reference_area,
-            mass=state.mass, iyy=state.iyy, parachute_deployed=self.parachute_time is not None,
-            parachute_time=NAN if self.parachute_time is None else self.parachute_time,
-            siad_deploy_time=NAN if self.deploy_time is None else self.deploy_time,
-            damping_alpha_step=self.alpha_step, damping_cmq=state.cmq_slice.tolist()))
+        self.send(
+            topics.AERO,
+            AeroCoefficients(
+                stamp=to_stamp(t),
+                step=k,
+                configuration=state.configuration,
+                siad_type=self.vehicle.siad_name,
+                inflation_fraction=state.inflation_fraction,
+                cd=state.cd,
+                cl_alpha=state.cl_alpha,
+                cm_alpha=state.cm_alpha,
+                cmq=cmq,
+                reference_diameter=state.reference_diameter,
+                reference_area=state.reference_area,
+                mass=state.mass,
+                iyy=state.iyy,
+                parachute_deployed=self.parachute_time is not None,
+                parachute_time=NAN if self.parachute_time is None else self.parachute_time,
+                siad_deploy_time=NAN if self.deploy_time is None else self.deploy_time,
+                damping_alpha_step=self.alpha_step,
+                damping_cmq=state.cmq_slice.tolist(),
+            ),
+        )
         if state.configuration == CONFIG_SIAD and not self.inflated_reported:
             self.inflated_reported = True
-            self.send(topics.VEHICLE_EVENTS, VehicleEvent(
-                stamp=to_stamp(t), step=k, event=VehicleEvent.SIAD_INFLATED, detail="inflation complete",
-                sim_time=t, true_mach=traj.mach, sensed_mach=NAN, alpha=alpha))
+            self.send(
+                topics.VEHICLE_EVENTS,
+                VehicleEvent(
+                    stamp=to_stamp(t),
+                    step=k,
+                    event=VehicleEvent.SIAD_INFLATED,
+                    detail="inflation complete",
+                    sim_time=t,
+                    true_mach=traj.mach,
+                    sensed_mach=NAN,
+                    alpha=alpha,
+                ),
+            )
 
 
 def main(args=None):
     import sys
+
     sys.exit(run_nodes([AeroNode], args=args))
 
 

@@ -13,23 +13,25 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from siad_msgs.msg import AeroCoefficients, PitchState, TrajectoryState, VehicleEvent
 
-from ..interface import topics
 from ..core.pitch import ATOL, DEG, RTOL, PitchSegmentIntegrator, harmonic_envelope, pitch_terms
+from ..interface import topics
 from .lockstep import LockstepNode, declare, finite, run_nodes, to_stamp
 
 
 class AttitudeNode(LockstepNode):
     def __init__(self, **kwargs):
         super().__init__("siad_attitude", **kwargs)
-        self.alpha = declare(self, "initial_alpha_deg", 2.0, finite(-90.0, 90.0),
-                             "an angle in [-90, 90] deg") * DEG
-        self.alpha_dot = declare(self, "initial_alpha_dot_deg", 0.0, finite(-1e4, 1e4),
-                                 "a rate in deg/s") * DEG
-        self.limit_deg = declare(self, "alpha_limit_deg", 10.0, finite(0.1, 89.0),
-                                 "an angle in [0.1, 89] deg")
+        self.alpha = (
+            declare(self, "initial_alpha_deg", 2.0, finite(-90.0, 90.0), "an angle in [-90, 90] deg") * DEG
+        )
+        self.alpha_dot = (
+            declare(self, "initial_alpha_dot_deg", 0.0, finite(-1e4, 1e4), "a rate in deg/s") * DEG
+        )
+        self.limit_deg = declare(
+            self, "alpha_limit_deg", 10.0, finite(0.1, 89.0), "an angle in [0.1, 89] deg"
+        )
         rtol = declare(self, "rtol", RTOL, finite(1e-12, 1e-2), "a tolerance in [1e-12, 1e-2]")
         atol = declare(self, "atol", ATOL, finite(1e-20, 1e-3), "a tolerance in [1e-20, 1e-3]")
         self.rtol, self.atol = rtol, atol
@@ -44,8 +46,6 @@ class AttitudeNode(LockstepNode):
         self.previous = None  # (trajectory, terms, cmq) of the previous step
         self.crossed = abs(self.alpha) >= self.limit_deg * DEG
 
-
-
     def process(self):
         while self.next_step in self.trajectory and self.next_step in self.aero:
             k = self.next_step
@@ -53,33 +53,52 @@ class AttitudeNode(LockstepNode):
             terms = pitch_terms(traj.density, traj.velocity, aero)
             cmq = np.asarray(aero.damping_cmq, dtype=float)
             if self.integrator is None:
-                self.integrator = PitchSegmentIntegrator(aero.damping_alpha_step / DEG,
-                                                         self.limit_deg, self.rtol, self.atol)
+                self.integrator = PitchSegmentIntegrator(
+                    aero.damping_alpha_step / DEG, self.limit_deg, self.rtol, self.atol
+                )
             if self.previous is not None:
                 prev_traj, prev_terms, prev_cmq = self.previous
                 t0, t1 = (k - 1) * self.dt, k * self.dt
                 self.alpha, self.alpha_dot, crossing = self.integrator.advance(
-                    t0, t1, self.alpha, self.alpha_dot, prev_terms, prev_cmq, terms, cmq)
+                    t0, t1, self.alpha, self.alpha_dot, prev_terms, prev_cmq, terms, cmq
+                )
                 if crossing is not None and not self.crossed:
                     self.crossed = True
                     w = (crossing - t0) / self.dt
                     mach = prev_traj.mach + w * (traj.mach - prev_traj.mach)
-                    self.send(topics.VEHICLE_EVENTS, VehicleEvent(
-                        stamp=to_stamp(crossing), step=k, event=VehicleEvent.ALPHA_LIMIT_EXCEEDED,
-                        detail=f"|alpha| reached {self.limit_deg:g} deg", sim_time=crossing,
-                        true_mach=mach, sensed_mach=math.nan,
-                        alpha=math.copysign(self.limit_deg * DEG, self.alpha)))
-            envelope = harmonic_envelope(float(self.alpha), float(self.alpha_dot),
-                                         float(terms.stiffness))
-            self.send(topics.PITCH, PitchState(
-                stamp=to_stamp(k * self.dt), step=k, alpha=self.alpha, alpha_dot=self.alpha_dot,
-                alpha_deg=self.alpha / DEG, alpha_envelope=envelope, alpha_envelope_deg=envelope / DEG))
+                    self.send(
+                        topics.VEHICLE_EVENTS,
+                        VehicleEvent(
+                            stamp=to_stamp(crossing),
+                            step=k,
+                            event=VehicleEvent.ALPHA_LIMIT_EXCEEDED,
+                            detail=f"|alpha| reached {self.limit_deg:g} deg",
+                            sim_time=crossing,
+                            true_mach=mach,
+                            sensed_mach=math.nan,
+                            alpha=math.copysign(self.limit_deg * DEG, self.alpha),
+                        ),
+                    )
+            envelope = harmonic_envelope(float(self.alpha), float(self.alpha_dot), float(terms.stiffness))
+            self.send(
+                topics.PITCH,
+                PitchState(
+                    stamp=to_stamp(k * self.dt),
+                    step=k,
+                    alpha=self.alpha,
+                    alpha_dot=self.alpha_dot,
+                    alpha_deg=self.alpha / DEG,
+                    alpha_envelope=envelope,
+                    alpha_envelope_deg=envelope / DEG,
+                ),
+            )
             self.previous = (traj, terms, cmq)
             self.next_step = k + 1  # the pitch state of step k acknowledges it (ACK_TOPICS)
 
 
 def main(args=None):
     import sys
+
     sys.exit(run_nodes([AttitudeNode], args=args))
 
 

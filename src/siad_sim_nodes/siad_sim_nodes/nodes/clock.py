@@ -16,8 +16,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import StepAck, VehicleEvent
 
 from ..interface import topics
-from .lockstep import (ACK_TOPICS, READY_STEP, LockstepNode, ack_from_cdr, declare, finite,
-                           run_nodes, to_stamp)
+from .lockstep import ACK_TOPICS, READY_STEP, LockstepNode, ack_from_cdr, declare, finite, run_nodes, to_stamp
 
 EXIT_TIMEOUT = 3
 
@@ -27,14 +26,22 @@ class ClockNode(LockstepNode):
 
     def __init__(self, **kwargs):
         super().__init__("siad_clock", **kwargs)
-        self.participants = declare(self, "participants", ["siad_trajectory"],
-                                    lambda v: len(v) > 0 and all(v), "a non-empty list of node names")
-        self.ack_timeout_s = declare(self, "ack_timeout_s", 2.0, finite(0.05, 600.0),
-                                     "a wall time in [0.05, 600] s")
-        self.start_timeout_s = declare(self, "start_timeout_s", 60.0, finite(1.0, 3600.0),
-                                       "a wall time in [1, 3600] s")
-        self.max_steps = declare(self, "max_steps", 10_000_000, lambda v: isinstance(v, int) and v > 0,
-                                 "an integer > 0")
+        self.participants = declare(
+            self,
+            "participants",
+            ["siad_trajectory"],
+            lambda v: len(v) > 0 and all(v),
+            "a non-empty list of node names",
+        )
+        self.ack_timeout_s = declare(
+            self, "ack_timeout_s", 2.0, finite(0.05, 600.0), "a wall time in [0.05, 600] s"
+        )
+        self.start_timeout_s = declare(
+            self, "start_timeout_s", 60.0, finite(1.0, 3600.0), "a wall time in [1, 3600] s"
+        )
+        self.max_steps = declare(
+            self, "max_steps", 10_000_000, lambda v: isinstance(v, int) and v > 0, "an integer > 0"
+        )
         self.clock_pub = self.make_publisher(ClockMsg, topics.CLOCK)
         self.event_pub = self.make_publisher(VehicleEvent, topics.VEHICLE_EVENTS)
         self.subscribe(StepAck, topics.STEP_ACK, self.on_ack)
@@ -61,6 +68,7 @@ class ClockNode(LockstepNode):
             step, next_step = ack_from_cdr(data, has_next)
             self.pending[node][step] = next_step
             self.try_advance()
+
         return on_data
 
     def on_ack(self, msg: StepAck):
@@ -97,7 +105,7 @@ class ClockNode(LockstepNode):
                 next_step = pending.pop(self.due[name])
                 if next_step == 0:
                     self.end_requested = True
-                    next_step = 2 ** 63
+                    next_step = 2**63
                 self.due[name] = next_step
             if self.due[name] <= self.step:
                 missing.append(name)
@@ -127,28 +135,41 @@ class ClockNode(LockstepNode):
             self.try_start()
             if not self.started and now - self.created > self.start_timeout_s:
                 missing = sorted(set(self.participants) - self.ready) or ["/clock subscribers"]
-                self.fault(f"graph not connected after {self.start_timeout_s:g} s: "
-                           f"waiting for {', '.join(missing)}")
+                self.fault(
+                    f"graph not connected after {self.start_timeout_s:g} s: waiting for {', '.join(missing)}"
+                )
             return
         missing = self.owed()
         if missing and now - self.wait_since > self.ack_timeout_s:
-            self.fault(f"{', '.join(missing)} did not acknowledge step {self.step} "
-                       f"within {self.ack_timeout_s:g} s")
+            self.fault(
+                f"{', '.join(missing)} did not acknowledge step {self.step} within {self.ack_timeout_s:g} s"
+            )
 
     def fault(self, detail: str):
         self.fault_detail = detail
         self.get_logger().error(detail)
         sys.stderr.write(f"siad_clock: {detail}\n")
-        event = VehicleEvent(stamp=to_stamp(max(self.step, 0) * self.dt), step=max(self.step, 0),
-                             event=VehicleEvent.RUN_END, detail=f"fault: {detail}",
-                             sim_time=max(self.step, 0) * self.dt, true_mach=float("nan"),
-                             sensed_mach=float("nan"), alpha=float("nan"))
+        event = VehicleEvent(
+            stamp=to_stamp(max(self.step, 0) * self.dt),
+            step=max(self.step, 0),
+            event=VehicleEvent.RUN_END,
+            detail=f"fault: {detail}",
+            sim_time=max(self.step, 0) * self.dt,
+            true_mach=float("nan"),
+            sensed_mach=float("nan"),
+            alpha=float("nan"),
+        )
         self.send(topics.VEHICLE_EVENTS, event)
         self.finish(EXIT_TIMEOUT)
 
     def extra_stats(self):
-        return {"last_step": self.step, "run_wall_s": self.run_wall, "exit_status": self.exit_status,
-                "finished": self.finished, "fault": self.fault_detail}
+        return {
+            "last_step": self.step,
+            "run_wall_s": self.run_wall,
+            "exit_status": self.exit_status,
+            "finished": self.finished,
+            "fault": self.fault_detail,
+        }
 
 
 def main(args=None):

@@ -22,9 +22,16 @@ def node_classes():
     from .sensor_replay import SensorReplayNode
     from .sensors import SensorsNode
     from .trajectory import TrajectoryNode
-    return {"clock": ClockNode, "trajectory": TrajectoryNode, "aero": AeroNode,
-            "attitude": AttitudeNode, "sensors": SensorsNode, "deploy_logic": DeployLogicNode,
-            "sensor_replay": SensorReplayNode}
+
+    return {
+        "clock": ClockNode,
+        "trajectory": TrajectoryNode,
+        "aero": AeroNode,
+        "attitude": AttitudeNode,
+        "sensors": SensorsNode,
+        "deploy_logic": DeployLogicNode,
+        "sensor_replay": SensorReplayNode,
+    }
 
 
 def main(args=None):
@@ -44,11 +51,13 @@ def main(args=None):
         def make():
             created[name] = classes[name]()
             return created[name]
+
         return make
 
     profile = os.environ.get("SIAD_SIM_PROFILE")  # a folder: write a cProfile of this process
     if profile:
         import cProfile
+
         profiler = cProfile.Profile()
         profiler.enable()
     status = run_nodes([factory(n) for n in names], args=[sys.argv[0]] + argv[1:])

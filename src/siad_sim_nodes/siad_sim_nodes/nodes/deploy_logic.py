@@ -18,14 +18,16 @@ from dataclasses import fields
 from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import AirData, DeployCommand, DeployLogicStatus
 
-from ..interface import topics
-from ..errors import ConfigurationError
 from ..core.sensors import SensedAirData
+from ..errors import ConfigurationError
 from ..flight_software.deploy_logic import CommandType, DeployLogicParameters, DeployStateMachine
+from ..interface import topics
 from .lockstep import LockstepNode, ParameterError, from_stamp, run_nodes, step_of, to_stamp
 
-COMMAND_CODES = {CommandType.SIAD_DEPLOY: DeployCommand.SIAD_DEPLOY,
-                 CommandType.PARACHUTE_DEPLOY: DeployCommand.PARACHUTE_DEPLOY}
+COMMAND_CODES = {
+    CommandType.SIAD_DEPLOY: DeployCommand.SIAD_DEPLOY,
+    CommandType.PARACHUTE_DEPLOY: DeployCommand.PARACHUTE_DEPLOY,
+}
 
 
 def state_code(name: str) -> int:
@@ -76,9 +78,17 @@ class DeployLogicNode(LockstepNode):
         while self.next_delivery in self.samples:
             msg = self.samples.pop(self.next_delivery)
             if msg.mach_valid or msg.alpha_valid:
-                self.logic.on_air_data(SensedAirData(
-                    msg.step, from_stamp(msg.stamp), msg.mach, msg.mach_valid, msg.alpha,
-                    msg.alpha_valid, msg.sample_time))
+                self.logic.on_air_data(
+                    SensedAirData(
+                        msg.step,
+                        from_stamp(msg.stamp),
+                        msg.mach,
+                        msg.mach_valid,
+                        msg.alpha,
+                        msg.alpha_valid,
+                        msg.sample_time,
+                    )
+                )
             self.delivered_through = msg.next_step - 1
             self.next_delivery = msg.next_step
 
@@ -89,28 +99,51 @@ class DeployLogicNode(LockstepNode):
             t = k * self.dt
             for command in self.logic.update(k, t):
                 self.issued += 1
-                self.send(topics.DEPLOY_COMMAND, DeployCommand(
-                    stamp=to_stamp(t), step=k, command=COMMAND_CODES[command.command],
-                    reason=command.reason, state=state_code(command.state),
-                    sensed_mach=command.sensed_mach,
-                    sensed_alpha=command.sensed_alpha,
-                    sensed_alpha_envelope=command.sensed_alpha_envelope, sim_time=command.sim_time))
+                self.send(
+                    topics.DEPLOY_COMMAND,
+                    DeployCommand(
+                        stamp=to_stamp(t),
+                        step=k,
+                        command=COMMAND_CODES[command.command],
+                        reason=command.reason,
+                        state=state_code(command.state),
+                        sensed_mach=command.sensed_mach,
+                        sensed_alpha=command.sensed_alpha,
+                        sensed_alpha_envelope=command.sensed_alpha_envelope,
+                        sim_time=command.sim_time,
+                    ),
+                )
             status = self.logic.status()
             self.next_tick = k + self.period
-            self.send(topics.DEPLOY_STATUS, DeployLogicStatus(
-                stamp=to_stamp(t), step=k, next_step=self.next_tick, commands_issued=self.issued,
-                state=state_code(status.state), sensed_mach=_finite_or_nan(status.sensed_mach),
-                sensed_alpha_envelope=_finite_or_nan(status.sensed_alpha_envelope),
-                input_stale=status.input_stale, siad_commanded=status.siad_commanded,
-                parachute_commanded=status.parachute_commanded,
-                siad_command_time=status.siad_command_time,
-                parachute_command_time=status.parachute_command_time, fault=status.fault))
+            self.send(
+                topics.DEPLOY_STATUS,
+                DeployLogicStatus(
+                    stamp=to_stamp(t),
+                    step=k,
+                    next_step=self.next_tick,
+                    commands_issued=self.issued,
+                    state=state_code(status.state),
+                    sensed_mach=_finite_or_nan(status.sensed_mach),
+                    sensed_alpha_envelope=_finite_or_nan(status.sensed_alpha_envelope),
+                    input_stale=status.input_stale,
+                    siad_commanded=status.siad_commanded,
+                    parachute_commanded=status.parachute_commanded,
+                    siad_command_time=status.siad_command_time,
+                    parachute_command_time=status.parachute_command_time,
+                    fault=status.fault,
+                ),
+            )
             self.steps_done += 1  # the status of tick k acknowledges it (ACK_TOPICS)
 
     def extra_stats(self):
         from dataclasses import asdict
-        return {"state": self.logic.state.value, "commands": [c.as_dict() for c in self.logic.commands],
-                "history": [asdict(t) for t in self.logic.history], "faults": list(self.logic.faults)}
+
+        return {
+            "state": self.logic.state.value,
+            "commands": [c.as_dict() for c in self.logic.commands],
+            "history": [asdict(t) for t in self.logic.history],
+            "faults": list(self.logic.faults),
+        }
 
 
 def _finite_or_nan(value):
@@ -119,6 +152,7 @@ def _finite_or_nan(value):
 
 def main(args=None):
     import sys
+
     sys.exit(run_nodes([DeployLogicNode], args=args))
 
 

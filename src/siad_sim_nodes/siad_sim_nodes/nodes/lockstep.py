@@ -32,17 +32,16 @@ import sys
 import time
 from collections import Counter
 
+from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-from builtin_interfaces.msg import Time as TimeMsg
 from siad_msgs.msg import StepAck
 
 from ..errors import ParameterError
 from ..interface import topics
 
-READY_STEP = 2 ** 64 - 1
+READY_STEP = 2**64 - 1
 """StepAck.step value meaning: this node is connected and ready for step 0."""
 
 ACK_TOPICS = {
@@ -75,11 +74,17 @@ class NodeFault(RuntimeError):
 
 def qos_for(topic: str) -> QoSProfile:
     """Reliable, deep QoS for every topic; transient local for the latched ones and acks."""
-    durability = (DurabilityPolicy.TRANSIENT_LOCAL
-                  if topic in topics.LATCHED_TOPICS or topic == topics.STEP_ACK
-                  else DurabilityPolicy.VOLATILE)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topics.QUEUE_DEPTH,
-                      reliability=ReliabilityPolicy.RELIABLE, durability=durability)
+    durability = (
+        DurabilityPolicy.TRANSIENT_LOCAL
+        if topic in topics.LATCHED_TOPICS or topic == topics.STEP_ACK
+        else DurabilityPolicy.VOLATILE
+    )
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=topics.QUEUE_DEPTH,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=durability,
+    )
 
 
 def to_stamp(seconds: float) -> TimeMsg:
@@ -95,6 +100,7 @@ def from_stamp(stamp) -> float:
 def message_class(type_name: str):
     """The Python class of 'pkg/msg/Type'."""
     import importlib
+
     package, _, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.msg"), name)
 
@@ -122,9 +128,13 @@ class LockstepNode(Node):
         super().__init__(name, **kwargs)
         self.rate_hz = declare(self, "rate_hz", 100.0, finite(1.0, 10000.0), "a rate in [1, 10000] Hz")
         self.dt = 1.0 / self.rate_hz
-        expected = declare(self, "expected_subscribers", [""],
-                           lambda v: all(_expected_entry_ok(e) for e in v if e),
-                           "entries 'topic=count'")
+        expected = declare(
+            self,
+            "expected_subscribers",
+            [""],
+            lambda v: all(_expected_entry_ok(e) for e in v if e),
+            "entries 'topic=count'",
+        )
         self.expected_subscribers = dict(_parse_expected(e) for e in expected if e)
         self.stats_file = declare(self, "stats_file", "")
         self.published: Counter = Counter()
@@ -154,9 +164,11 @@ class LockstepNode(Node):
 
     def subscribe_by_step(self, msg_type, topic: str, store: dict):
         """Keep every message of TOPIC in STORE by its step and call self.process()."""
+
         def keep(msg):
             store[msg.step] = msg
             self.process()
+
         return self.subscribe(msg_type, topic, keep)
 
     def process(self):
@@ -166,8 +178,7 @@ class LockstepNode(Node):
         """Subscribe with the topic's QoS; raw=True hands the callback the CDR bytes."""
         if msg_type is None:
             msg_type = message_class(topics.TYPES[topic])
-        return self.create_subscription(msg_type, topic, self.guarded(callback), qos_for(topic),
-                                        raw=raw)
+        return self.create_subscription(msg_type, topic, self.guarded(callback), qos_for(topic), raw=raw)
 
     # publishing with counts --------------------------------------------------------------------
     def make_publisher(self, msg_type, topic: str):
@@ -180,8 +191,7 @@ class LockstepNode(Node):
         self.published[topic] += 1
 
     def ack(self, step: int, next_step: int) -> None:
-        msg = StepAck(stamp=to_stamp(step * self.dt), step=step, next_step=next_step,
-                      node=self.get_name())
+        msg = StepAck(stamp=to_stamp(step * self.dt), step=step, next_step=next_step, node=self.get_name())
         self._ack_pub.publish(msg)
         self.published[topics.STEP_ACK] += 1
         self.steps_done += 1
@@ -205,8 +215,13 @@ class LockstepNode(Node):
     def write_stats(self) -> None:
         if not self.stats_file:
             return
-        stats = {"node": self.get_name(), "pid": os.getpid(), "published": dict(self.published),
-                 "busy_seconds": self.busy_seconds, "steps": self.steps_done}
+        stats = {
+            "node": self.get_name(),
+            "pid": os.getpid(),
+            "published": dict(self.published),
+            "busy_seconds": self.busy_seconds,
+            "steps": self.steps_done,
+        }
         stats.update(self.extra_stats())
         os.makedirs(os.path.dirname(self.stats_file) or ".", exist_ok=True)
         tmp = self.stats_file + ".tmp"

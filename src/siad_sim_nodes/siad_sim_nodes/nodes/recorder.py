@@ -58,8 +58,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from ..interface import topics
 from ..errors import ConfigurationError
+from ..interface import topics
 from ..recording.bag import BagWriter, qos_dict, stamp_ns
 from .lockstep import message_class, qos_for
 
@@ -72,21 +72,25 @@ DRAIN_MAX_S = 2.0
 MAX_FLUSH_INTERVAL_S = 60.0
 """Largest accepted flush_interval_s (wall s)."""
 
-STATUS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+STATUS_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 """QoS of RECORDER_STATUS: the latest status also reaches late subscribers."""
 
 
 def offered_qos(profile: QoSProfile) -> dict:
     """An rclpy QoS profile (as the graph reports a publisher's) in rosbag2 v9 form."""
-    return qos_dict(history=profile.history.name.lower(), depth=profile.depth,
-                    reliability=profile.reliability.name.lower(),
-                    durability=profile.durability.name.lower(),
-                    deadline_ns=profile.deadline.nanoseconds,
-                    lifespan_ns=profile.lifespan.nanoseconds,
-                    liveliness=profile.liveliness.name.lower(),
-                    liveliness_lease_duration_ns=profile.liveliness_lease_duration.nanoseconds,
-                    avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions)
+    return qos_dict(
+        history=profile.history.name.lower(),
+        depth=profile.depth,
+        reliability=profile.reliability.name.lower(),
+        durability=profile.durability.name.lower(),
+        deadline_ns=profile.deadline.nanoseconds,
+        lifespan_ns=profile.lifespan.nanoseconds,
+        liveliness=profile.liveliness.name.lower(),
+        liveliness_lease_duration_ns=profile.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=profile.avoid_ros_namespace_conventions,
+    )
 
 
 class RecorderNode(Node):
@@ -96,29 +100,46 @@ class RecorderNode(Node):
         overrides = [Parameter("use_sim_time", value=True)] + list(parameter_overrides or [])
         super().__init__("siad_recorder", parameter_overrides=overrides, **kwargs)
         try:
-            self.declare_parameter("output_dir", "", ParameterDescriptor(
-                description="bag folder to create (must not exist or be empty)"))
-            self.declare_parameter("topics", list(topics.TYPES), ParameterDescriptor(
-                description="topics to record (default: every topic of the run)"))
-            self.declare_parameter("flush_interval_s", 1.0, ParameterDescriptor(
-                description="wall seconds between chunk flushes", dynamic_typing=True))
+            self.declare_parameter(
+                "output_dir",
+                "",
+                ParameterDescriptor(description="bag folder to create (must not exist or be empty)"),
+            )
+            self.declare_parameter(
+                "topics",
+                list(topics.TYPES),
+                ParameterDescriptor(description="topics to record (default: every topic of the run)"),
+            )
+            self.declare_parameter(
+                "flush_interval_s",
+                1.0,
+                ParameterDescriptor(description="wall seconds between chunk flushes", dynamic_typing=True),
+            )
         except InvalidParameterTypeException as exc:  # e.g. output_dir:=123
             raise ConfigurationError(str(exc)) from None
         output_dir = self.get_parameter("output_dir").value
         recorded = list(self.get_parameter("topics").value or [])
         flush = self.get_parameter("flush_interval_s").value
         if not output_dir:
-            raise ConfigurationError("parameter output_dir is missing; accepted is the path of a "
-                                     "new bag folder")
+            raise ConfigurationError(
+                "parameter output_dir is missing; accepted is the path of a new bag folder"
+            )
         unknown = [t for t in recorded if t not in topics.TYPES]
         if not recorded or unknown or len(set(recorded)) != len(recorded):
-            raise ConfigurationError(f"parameter topics {recorded!r} is not accepted; accepted is "
-                                     f"a list of distinct topics of {', '.join(topics.TYPES)}")
-        if isinstance(flush, bool) or not isinstance(flush, (int, float)) \
-                or not 0.0 < flush <= MAX_FLUSH_INTERVAL_S:
-            raise ConfigurationError(f"parameter flush_interval_s {flush!r} is not accepted; "
-                                     f"accepted is a number of wall seconds in "
-                                     f"(0, {MAX_FLUSH_INTERVAL_S:g}]")
+            raise ConfigurationError(
+                f"parameter topics {recorded!r} is not accepted; accepted is "
+                f"a list of distinct topics of {', '.join(topics.TYPES)}"
+            )
+        if (
+            isinstance(flush, bool)
+            or not isinstance(flush, (int, float))
+            or not 0.0 < flush <= MAX_FLUSH_INTERVAL_S
+        ):
+            raise ConfigurationError(
+                f"parameter flush_interval_s {flush!r} is not accepted; "
+                f"accepted is a number of wall seconds in "
+                f"(0, {MAX_FLUSH_INTERVAL_S:g}]"
+            )
         self._flush_interval_s = float(flush)
 
         self._writer = BagWriter(output_dir)
@@ -128,14 +149,18 @@ class RecorderNode(Node):
         self._clock_ns = 0
         self._hash_checked: set[str] = set()
         for topic in recorded:
-            self.create_subscription(message_class(topics.TYPES[topic]), topic,
-                                     self._callback(topic), qos_for(topic), raw=True)
+            self.create_subscription(
+                message_class(topics.TYPES[topic]), topic, self._callback(topic), qos_for(topic), raw=True
+            )
         from siad_msgs.msg import RecorderStatus
+
         self._status_type = RecorderStatus
         self._status = self.create_publisher(RecorderStatus, topics.RECORDER_STATUS, STATUS_QOS)
         self.create_timer(STATUS_PERIOD_S, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(f"recording {len(recorded)} topics to {self._writer.folder} "
-                               f"(flush every {self._flush_interval_s:g} s)")
+        self.get_logger().info(
+            f"recording {len(recorded)} topics to {self._writer.folder} "
+            f"(flush every {self._flush_interval_s:g} s)"
+        )
 
     @property
     def writer(self) -> BagWriter:
@@ -159,6 +184,7 @@ class RecorderNode(Node):
             writer.write(topic, self._clock_ns, stamp, data)
             if time.time() - writer.last_flush_wall_time >= self._flush_interval_s:
                 writer.flush()
+
         return on_message
 
     def _capture_offered_qos(self, topic: str) -> None:
@@ -172,8 +198,10 @@ class RecorderNode(Node):
         ours = self._writer.type_hash(topic)
         theirs = {str(i.topic_type_hash) for i in infos} - {"INVALID"}
         if theirs and theirs != {ours}:
-            self.get_logger().warning(f"{topic}: publishers report type hash {sorted(theirs)}, "
-                                      f"the installed {topics.TYPES[topic]} has {ours}")
+            self.get_logger().warning(
+                f"{topic}: publishers report type hash {sorted(theirs)}, "
+                f"the installed {topics.TYPES[topic]} has {ours}"
+            )
 
     def _tick(self) -> None:
         if time.time() - self._writer.last_flush_wall_time >= self._flush_interval_s:

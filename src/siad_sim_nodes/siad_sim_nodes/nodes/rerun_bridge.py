@@ -65,31 +65,47 @@ class RerunBridgeNode(Node):
             except ValueError as exc:
                 raise ParameterError(f"node {self.get_name()}: parameter viewer={viewer!r}: {exc}") from None
         rrd = declare(self, "rrd", "")
-        limit = declare(self, "alpha_limit_deg", 10.0, lambda v: isinstance(v, float) and 0.0 < v < 90.0,
-                        "a number of degrees in (0, 90), e.g. 10.0")
+        limit = declare(
+            self,
+            "alpha_limit_deg",
+            10.0,
+            lambda v: isinstance(v, float) and 0.0 < v < 90.0,
+            "a number of degrees in (0, 90), e.g. 10.0",
+        )
         recording_id = declare(self, "recording_id", "")
         recording_name = declare(self, "recording_name", "")
         period = declare(self, "flush_period_s", 0.2, finite(0.01, 10.0), "a wall time in [0.01, 10] s")
         self.stats_file = declare(self, "stats_file", "")
-        self.live = LiveRerunLogger(viewer, rrd=rrd or None, alpha_limit_deg=limit,
-                                    recording_id=recording_id or None, recording_name=recording_name or None,
-                                    flush_period=period)
+        self.live = LiveRerunLogger(
+            viewer,
+            rrd=rrd or None,
+            alpha_limit_deg=limit,
+            recording_id=recording_id or None,
+            recording_name=recording_name or None,
+            flush_period=period,
+        )
         self.received = dict.fromkeys(self.live.topics, 0)
         self._stats_written = -1
         self._subscriptions_by_topic = {}
         for topic in self.live.topics:
             self._subscriptions_by_topic[topic] = self.create_subscription(
-                _msg_class(topics.TYPES[topic]), topic, self._callback(topic), qos_for(topic))
+                _msg_class(topics.TYPES[topic]), topic, self._callback(topic), qos_for(topic)
+            )
         # flush on the wall clock too, so that the viewer is current when the run pauses or ends
         self.create_timer(period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.write_stats()  # exists from here on: the bridge is subscribed
-        log = self.get_logger().warning if self.live.destination.startswith("no viewer") else self.get_logger().info
+        log = (
+            self.get_logger().warning
+            if self.live.destination.startswith("no viewer")
+            else self.get_logger().info
+        )
         log(f"streaming to {self.live.destination}")
 
     def _callback(self, topic):
         def on_message(msg):
             self.received[topic] += 1
             self.live.add(topic, msg)
+
         return on_message
 
     def _tick(self):
@@ -105,8 +121,16 @@ class RerunBridgeNode(Node):
         os.makedirs(os.path.dirname(self.stats_file) or ".", exist_ok=True)
         tmp = self.stats_file + ".tmp"
         with open(tmp, "w") as handle:
-            json.dump({"node": self.get_name(), "pid": os.getpid(), "received": self.received,
-                       "rows_sent": self.live.rows_sent, "closed": self.live.closed}, handle)
+            json.dump(
+                {
+                    "node": self.get_name(),
+                    "pid": os.getpid(),
+                    "received": self.received,
+                    "rows_sent": self.live.rows_sent,
+                    "closed": self.live.closed,
+                },
+                handle,
+            )
         os.replace(tmp, self.stats_file)
 
     def close(self) -> None:
@@ -125,8 +149,10 @@ def main(args=None) -> int:
     # Our own SIGINT/SIGTERM handlers only set a flag: a signal at any moment (even during
     # start-up) ends the loop below, and the Rerun stream is always flushed and closed.
     stop = []
-    previous = {s: signal.signal(s, lambda signum, frame: stop.append(signum))
-                for s in (signal.SIGINT, signal.SIGTERM)}
+    previous = {
+        s: signal.signal(s, lambda signum, frame: stop.append(signum))
+        for s in (signal.SIGINT, signal.SIGTERM)
+    }
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     status = 0

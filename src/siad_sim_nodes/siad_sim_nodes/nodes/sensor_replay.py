@@ -14,8 +14,8 @@ import struct
 from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import AirData
 
-from ..interface import topics
 from ..errors import ConfigurationError
+from ..interface import topics
 from .lockstep import LockstepNode, ParameterError, declare, from_stamp, run_nodes, step_of
 
 _STEP = struct.Struct("<Q")
@@ -24,6 +24,7 @@ _STEP = struct.Struct("<Q")
 def recorded_air_data(bag_path):
     """({step: AirData CDR bytes}, last recorded clock step) of a recording."""
     from ..recording.bag import open_bag
+
     bag = open_bag(bag_path)
     samples, last = {}, 0
     for message in bag.messages([topics.AIR_DATA, topics.CLOCK]):
@@ -64,6 +65,7 @@ class SensorReplayNode(LockstepNode):
 
 def main(args=None):
     import sys
+
     sys.exit(run_nodes([SensorReplayNode], args=args))
 
 

@@ -12,11 +12,12 @@ delivery. Every message carries next_step, the next scheduled delivery.
 from __future__ import annotations
 
 import math
+
 from siad_msgs.msg import AirData, PitchState, TrajectoryState
 
-from ..interface import topics
-from ..errors import ConfigurationError
 from ..core.sensors import CHANNELS, AirDataSensor, SensorConfig
+from ..errors import ConfigurationError
+from ..interface import topics
 from .lockstep import LockstepNode, ParameterError, run_nodes, to_stamp
 
 
@@ -71,8 +72,6 @@ class SensorsNode(LockstepNode):
         self.subscribe_by_step(PitchState, topics.PITCH, self.pitch)
         self.next_step = 0
 
-
-
     def process(self):
         while self.next_step in self.trajectory and self.next_step in self.pitch:
             k = self.next_step
@@ -83,13 +82,17 @@ class SensorsNode(LockstepNode):
             scheduled = k == 0 or next_delivery(k - 1, self.schedule) == k
             if sample is not None or scheduled:
                 nan = math.nan
-                msg = AirData(stamp=to_stamp(t), step=k, next_step=next_delivery(k, self.schedule),
-                              mach=sample.mach if sample else nan,
-                              mach_valid=bool(sample and sample.mach_valid),
-                              alpha=sample.alpha if sample else nan,
-                              alpha_valid=bool(sample and sample.alpha_valid),
-                              alpha_deg=sample.alpha_deg if sample else nan,
-                              sample_time=sample.sample_time if sample else t)
+                msg = AirData(
+                    stamp=to_stamp(t),
+                    step=k,
+                    next_step=next_delivery(k, self.schedule),
+                    mach=sample.mach if sample else nan,
+                    mach_valid=bool(sample and sample.mach_valid),
+                    alpha=sample.alpha if sample else nan,
+                    alpha_valid=bool(sample and sample.alpha_valid),
+                    alpha_deg=sample.alpha_deg if sample else nan,
+                    sample_time=sample.sample_time if sample else t,
+                )
                 self.send(topics.AIR_DATA, msg)  # acknowledges step k (ACK_TOPICS)
             else:
                 self.ack(k, k + 1)
@@ -98,6 +101,7 @@ class SensorsNode(LockstepNode):
 
 def main(args=None):
     import sys
+
     sys.exit(run_nodes([SensorsNode], args=args))
 
 

@@ -14,11 +14,12 @@ import math
 from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import AeroCoefficients, TrajectoryState, VehicleEvent
 
-from ..interface import topics
 from ..core.atmosphere import make_atmosphere
-from ..errors import ConfigurationError
 from ..core.simulation import CaseConfig, InitialState, initial_trajectory_state
-from ..core.trajectory import EndConditions, TrajectoryState as CoreState, euler_step, flight_condition
+from ..core.trajectory import EndConditions, euler_step, flight_condition
+from ..core.trajectory import TrajectoryState as CoreState
+from ..errors import ConfigurationError
+from ..interface import topics
 from .lockstep import LockstepNode, ParameterError, declare, finite, from_stamp, run_nodes, step_of, to_stamp
 
 
@@ -27,24 +28,35 @@ class TrajectoryNode(LockstepNode):
         super().__init__("siad_trajectory", **kwargs)
         initial = InitialState(
             mach=declare(self, "initial_mach", 6.0, finite(0.6, 10.0), "a Mach number in [0.6, 10]"),
-            altitude=declare(self, "initial_altitude", 13500.0, finite(0.0, 200000.0),
-                             "an altitude in [0, 200000] m"),
-            flight_path_angle_deg=declare(self, "initial_flight_path_angle_deg", 0.0,
-                                          finite(-90.0, 90.0), "an angle in [-90, 90] deg"))
+            altitude=declare(
+                self, "initial_altitude", 13500.0, finite(0.0, 200000.0), "an altitude in [0, 200000] m"
+            ),
+            flight_path_angle_deg=declare(
+                self, "initial_flight_path_angle_deg", 0.0, finite(-90.0, 90.0), "an angle in [-90, 90] deg"
+            ),
+        )
         try:
             self.end = EndConditions(
                 mach_floor=declare(self, "mach_floor", 0.8, finite(0.0, 5.99), "a Mach number in [0, 6)"),
                 min_altitude=declare(self, "min_altitude", 0.0, finite(-1e4, 1e5), "an altitude in m"),
-                max_time=declare(self, "max_time", 600.0, finite(0.01, 1e5), "a time in s > 0"))
+                max_time=declare(self, "max_time", 600.0, finite(0.01, 1e5), "a time in s > 0"),
+            )
             self.atmosphere = make_atmosphere(
-                declare(self, "atmosphere", "glenn", lambda v: v in ("glenn", "tabulated"),
-                        "'glenn' or 'tabulated'"),
+                declare(
+                    self,
+                    "atmosphere",
+                    "glenn",
+                    lambda v: v in ("glenn", "tabulated"),
+                    "'glenn' or 'tabulated'",
+                ),
                 declare(self, "density_scale", 1.0, finite(0.01, 100.0), "a factor in [0.01, 100]"),
-                declare(self, "atmosphere_table", "") or None)
+                declare(self, "atmosphere_table", "") or None,
+            )
         except ConfigurationError as exc:
             raise ParameterError(f"node siad_trajectory: {exc}") from None
-        self.parachute_margin_s = declare(self, "parachute_margin_s", 2.0, finite(0.0, 600.0),
-                                          "a time in [0, 600] s")
+        self.parachute_margin_s = declare(
+            self, "parachute_margin_s", 2.0, finite(0.0, 600.0), "a time in [0, 600] s"
+        )
         self.state = initial_trajectory_state(CaseConfig(siad=None, initial=initial), self.atmosphere)
         self.air = flight_condition(self.state, self.atmosphere)
         self.pub = self.make_publisher(TrajectoryState, topics.TRAJECTORY)
@@ -62,7 +74,6 @@ class TrajectoryNode(LockstepNode):
         self.clock_step = step_of(from_stamp(msg.clock), self.dt)
         self.process()
 
-
     def process(self):
         """Publish state k once the clock reaches step k; Euler-step once aero(k) is in."""
         if self.ended:
@@ -74,10 +85,8 @@ class TrajectoryNode(LockstepNode):
                 return
         if self.published_step == k and k in self.aero:
             aero = self.aero.pop(k)
-            new = euler_step(self.state, self.air.density, aero.cd, aero.reference_area, aero.mass,
-                             self.dt)
-            self.state = CoreState((k + 1) * self.dt, new.velocity, new.flight_path_angle,
-                                   new.altitude)
+            new = euler_step(self.state, self.air.density, aero.cd, aero.reference_area, aero.mass, self.dt)
+            self.state = CoreState((k + 1) * self.dt, new.velocity, new.flight_path_angle, new.altitude)
             self.air = flight_condition(self.state, self.atmosphere)
             self.state_step = k + 1
             self.last_aero = aero
@@ -86,26 +95,52 @@ class TrajectoryNode(LockstepNode):
     def publish_state(self, k: int):
         s, air = self.state, self.air
         t = k * self.dt
-        self.send(topics.TRAJECTORY, TrajectoryState(
-            stamp=to_stamp(t), step=k, time=t, mach=air.mach, velocity=s.velocity,
-            altitude=s.altitude, flight_path_angle=s.flight_path_angle, density=air.density,
-            dynamic_pressure=air.dynamic_pressure, speed_of_sound=air.speed_of_sound))
+        self.send(
+            topics.TRAJECTORY,
+            TrajectoryState(
+                stamp=to_stamp(t),
+                step=k,
+                time=t,
+                mach=air.mach,
+                velocity=s.velocity,
+                altitude=s.altitude,
+                flight_path_angle=s.flight_path_angle,
+                density=air.density,
+                dynamic_pressure=air.dynamic_pressure,
+                speed_of_sound=air.speed_of_sound,
+            ),
+        )
         self.published_step = k
         reason = self.end.reason(s, air.mach)
         last = self.last_aero
-        if reason is None and last is not None and last.parachute_deployed \
-                and t >= last.parachute_time + self.parachute_margin_s - 1e-9:
+        if (
+            reason is None
+            and last is not None
+            and last.parachute_deployed
+            and t >= last.parachute_time + self.parachute_margin_s - 1e-9
+        ):
             reason = "parachute_margin"
         if reason is not None:
-            self.send(topics.VEHICLE_EVENTS, VehicleEvent(
-                stamp=to_stamp(t), step=k, event=VehicleEvent.RUN_END, detail=reason, sim_time=t,
-                true_mach=air.mach, sensed_mach=math.nan, alpha=math.nan))
+            self.send(
+                topics.VEHICLE_EVENTS,
+                VehicleEvent(
+                    stamp=to_stamp(t),
+                    step=k,
+                    event=VehicleEvent.RUN_END,
+                    detail=reason,
+                    sim_time=t,
+                    true_mach=air.mach,
+                    sensed_mach=math.nan,
+                    alpha=math.nan,
+                ),
+            )
             self.ack(k, 0)
             self.ended = True
 
 
 def main(args=None):
     import sys
+
     sys.exit(run_nodes([TrajectoryNode], args=args))
 
 

@@ -32,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..batch.cases import PARAMETERS
 from ..core import CaseConfig, DampingParameterization, run_case
 from ..core.damping import PitchDampingModel
 from ..core.validation import BallisticRangeProblem, solve_numerically
-from ..batch.cases import PARAMETERS
 from .sweeps import FIGURE_VALUES, run_sweep
 
 PAPER_NOMINAL = {"isotensoid": 2.37, "tension_cone": 2.15}
@@ -44,29 +44,65 @@ SIAD_COLOR = {"isotensoid": "#1f77b4", "tension_cone": "#d62728", None: "#2b2b2b
 
 # Fig. 6: the ballistic-range shot used throughout siad-sim's validation (the paper's
 # Ref. 15 parameters are not public); C_mq values as in the paper's three curves.
-CAUCHY_EULER_SHOT = dict(mass=0.08, iyy=1.0e-5, diameter=0.05, density=1.2, ca=1.6,
-                         cm_alpha=-0.15, v0=850.0, v1=425.0, alpha0_deg=5.0)
+CAUCHY_EULER_SHOT = dict(
+    mass=0.08,
+    iyy=1.0e-5,
+    diameter=0.05,
+    density=1.2,
+    ca=1.6,
+    cm_alpha=-0.15,
+    v0=850.0,
+    v1=425.0,
+    alpha0_deg=5.0,
+)
 CAUCHY_EULER_CMQ = (-0.5, 0.0, 0.2)
 
 # The example surfaces of the right-hand panels, as in the paper's Figs. 10-13.
 FIGURES = {
     # parameter: (file, x label, example, example title, plotted |alpha| and Mach window,
     #             C_mq level of the dashed nominal contour, or None)
-    "cmq-max": ("fig10_cmq_cap.png", r"$C_{mq,max}$", DampingParameterization(cmq_max=0.6),
-                r"capped at $C_{mq,max}$ = 0.6", 20.0, (0.5, 6.5), 0.6),
-    "cmq-scale": ("fig11_cmq_scale.png", r"scale factor $\lambda$",
-                  DampingParameterization(scale=0.5), r"scaled by $\lambda$ = 0.5", 20.0,
-                  (0.5, 6.5), None),
-    "cmq-dmach": ("fig12_cmq_dmach.png", r"$\Delta$Mach", DampingParameterization(delta_mach=1.0),
-                  r"shifted by $\Delta$Mach = 1.0", 20.0, (0.5, 6.5), 0.0),
-    "cmq-dalpha": ("fig13_cmq_dalpha.png", r"$\Delta\alpha$ (deg)",
-                   DampingParameterization(delta_alpha_deg=1.0),
-                   r"shifted by $\Delta\alpha$ = 1.0 deg", 4.0, (2.0, 3.2), 1.75),
+    "cmq-max": (
+        "fig10_cmq_cap.png",
+        r"$C_{mq,max}$",
+        DampingParameterization(cmq_max=0.6),
+        r"capped at $C_{mq,max}$ = 0.6",
+        20.0,
+        (0.5, 6.5),
+        0.6,
+    ),
+    "cmq-scale": (
+        "fig11_cmq_scale.png",
+        r"scale factor $\lambda$",
+        DampingParameterization(scale=0.5),
+        r"scaled by $\lambda$ = 0.5",
+        20.0,
+        (0.5, 6.5),
+        None,
+    ),
+    "cmq-dmach": (
+        "fig12_cmq_dmach.png",
+        r"$\Delta$Mach",
+        DampingParameterization(delta_mach=1.0),
+        r"shifted by $\Delta$Mach = 1.0",
+        20.0,
+        (0.5, 6.5),
+        0.0,
+    ),
+    "cmq-dalpha": (
+        "fig13_cmq_dalpha.png",
+        r"$\Delta\alpha$ (deg)",
+        DampingParameterization(delta_alpha_deg=1.0),
+        r"shifted by $\Delta\alpha$ = 1.0 deg",
+        4.0,
+        (2.0, 3.2),
+        1.75,
+    ),
 }
 SIADS = ("isotensoid", "tension_cone")
 
 
 # --- work done in the pool (top-level functions: picklable) --------------------------------
+
 
 @dataclass
 class History:
@@ -82,8 +118,16 @@ class History:
 
 def _case(siad):
     result = run_case(CaseConfig(siad=siad))
-    return History(siad, result.time, result.mach, result.alpha_deg, result.alpha_envelope_deg,
-                   result.mach_alpha_limit, result.time_alpha_limit, result.trajectory.deploy_time)
+    return History(
+        siad,
+        result.time,
+        result.mach,
+        result.alpha_deg,
+        result.alpha_envelope_deg,
+        result.mach_alpha_limit,
+        result.time_alpha_limit,
+        result.trajectory.deploy_time,
+    )
 
 
 def _sweep_point(parameter, value, siad):
@@ -93,15 +137,25 @@ def _sweep_point(parameter, value, siad):
 def _validation(cmq):
     result = solve_numerically(BallisticRangeProblem(cmq=cmq, **CAUCHY_EULER_SHOT))
     step = max(1, result.time.size // 2000)  # 2000 points are plenty for a figure
-    return (cmq, result.time[::step], result.alpha_numeric_deg[::step],
-            result.alpha_analytic_deg[::step], result.max_abs_error_deg, result.cycles)
+    return (
+        cmq,
+        result.time[::step],
+        result.alpha_numeric_deg[::step],
+        result.alpha_analytic_deg[::step],
+        result.max_abs_error_deg,
+        result.cycles,
+    )
 
 
 def _run_all(values, workers, progress):
     """Every case of the paper in a process pool; returns (histories, sweeps, validations)."""
     jobs = [("case", (siad,)) for siad in ("isotensoid", "tension_cone", None)]
-    jobs += [("sweep", (parameter, float(v), siad)) for parameter, vals in values.items()
-             for siad in SIADS for v in vals]
+    jobs += [
+        ("sweep", (parameter, float(v), siad))
+        for parameter, vals in values.items()
+        for siad in SIADS
+        for v in vals
+    ]
     jobs += [("validation", (cmq,)) for cmq in CAUCHY_EULER_CMQ]
     functions = {"case": _case, "sweep": _sweep_point, "validation": _validation}
     histories, sweeps, validations = {}, {p: [] for p in values}, []
@@ -139,35 +193,51 @@ def _run_all(values, workers, progress):
 
 # --- figures -------------------------------------------------------------------------------
 
+
 def _pyplot():
     import matplotlib
+
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
-    plt.rcParams.update({"font.size": 10, "axes.titlesize": 11, "axes.grid": True,
-                         "grid.alpha": 0.3, "savefig.dpi": 150, "figure.dpi": 100,
-                         "legend.fontsize": 9})
+
+    plt.rcParams.update(
+        {
+            "font.size": 10,
+            "axes.titlesize": 11,
+            "axes.grid": True,
+            "grid.alpha": 0.3,
+            "savefig.dpi": 150,
+            "figure.dpi": 100,
+            "legend.fontsize": 9,
+        }
+    )
     return plt
 
 
 def _cmq_norm():
     from matplotlib.colors import TwoSlopeNorm
+
     return TwoSlopeNorm(vmin=-0.5, vcenter=0.0, vmax=2.7)
 
 
-def _surface(ax, mach, alpha_deg, values, alpha_max, title, reference=None, level=0.0,
-             mach_range=None):
+def _surface(ax, mach, alpha_deg, values, alpha_max, title, reference=None, level=0.0, mach_range=None):
     """Filled contours of C_mq over (Mach, alpha), mirrored to negative alpha; C_mq = 0 bold;
     `reference` (same grid) drawn as a dashed contour at `level`."""
     alpha = np.concatenate([-alpha_deg[:0:-1], alpha_deg])
     keep = np.abs(alpha) <= alpha_max + 1e-9
-    mirror = lambda v: np.concatenate([v[:, :0:-1], v], axis=1)[:, keep].T  # noqa: E731
+
+    def mirror(v):
+        return np.concatenate([v[:, :0:-1], v], axis=1)[:, keep].T
+
     levels = np.concatenate([np.linspace(-0.5, 0.0, 6), np.linspace(0.25, 2.75, 11)])
-    filled = ax.contourf(mach, alpha[keep], mirror(values), levels=levels, cmap="RdBu_r",
-                         norm=_cmq_norm(), extend="both")
+    filled = ax.contourf(
+        mach, alpha[keep], mirror(values), levels=levels, cmap="RdBu_r", norm=_cmq_norm(), extend="both"
+    )
     ax.contour(mach, alpha[keep], mirror(values), levels=[0.0], colors="k", linewidths=1.2)
     if reference is not None:
-        ax.contour(mach, alpha[keep], mirror(reference), levels=[level], colors="k",
-                   linewidths=0.9, linestyles="--")
+        ax.contour(
+            mach, alpha[keep], mirror(reference), levels=[level], colors="k", linewidths=0.9, linestyles="--"
+        )
     ax.set_xlabel("Mach number")
     ax.set_ylabel(r"angle of attack $\alpha$ (deg)")
     ax.set_title(title)
@@ -191,7 +261,7 @@ def _mach_lines(ax, history, step=0.5):
     marks = marks[(marks <= mach[0] + 1e-9) & (marks >= mach[-1])]
     times = np.interp(-marks, -mach, time)
     integer = np.abs(marks - np.round(marks)) < 1e-9
-    for m, t, whole in zip(marks, times, integer):
+    for t, whole in zip(times, integer):
         ax.axvline(t, color="0.55", lw=0.8 if whole else 0.5, ls="-" if whole else ":", zorder=0)
     span = ax.get_xlim()[1] - ax.get_xlim()[0]
     kept = list(times[integer])
@@ -211,31 +281,53 @@ def _mach_lines(ax, history, step=0.5):
 def fig05(plt, path, model):
     mach = model.table.mach
     fig, ax = plt.subplots(figsize=(8.0, 4.6), layout="constrained")
-    filled = _surface(ax, mach, model.alpha_grid_deg, model.table.values, 25.0,
-                      "Composite aeroshell pitch damping (reconstructed MSL form, cf. paper Fig. 5)")
+    filled = _surface(
+        ax,
+        mach,
+        model.alpha_grid_deg,
+        model.table.values,
+        25.0,
+        "Composite aeroshell pitch damping (reconstructed MSL form, cf. paper Fig. 5)",
+    )
     _colorbar(fig, filled, ax)
-    ax.annotate("stable: -0.46 at Mach 2.8,\n-0.40 at Mach 6.5", xy=(4.6, 12), ha="center",
-                fontsize=9, bbox=dict(boxstyle="round", fc="white", alpha=0.8))
-    ax.annotate("unstable band: +2.7 at\n" r"$\alpha$ = 0 just below Mach 2.8," "\n"
-                "weaker and wider as Mach falls", xy=(2.79, 0.0), xytext=(1.45, 16.5),
-                fontsize=9, ha="center", arrowprops=dict(arrowstyle="->", lw=0.8),
-                bbox=dict(boxstyle="round", fc="white", alpha=0.8))
+    ax.annotate(
+        "stable: -0.46 at Mach 2.8,\n-0.40 at Mach 6.5",
+        xy=(4.6, 12),
+        ha="center",
+        fontsize=9,
+        bbox=dict(boxstyle="round", fc="white", alpha=0.8),
+    )
+    ax.annotate(
+        "unstable band: +2.7 at\n"
+        r"$\alpha$ = 0 just below Mach 2.8,"
+        "\n"
+        "weaker and wider as Mach falls",
+        xy=(2.79, 0.0),
+        xytext=(1.45, 16.5),
+        fontsize=9,
+        ha="center",
+        arrowprops=dict(arrowstyle="->", lw=0.8),
+        bbox=dict(boxstyle="round", fc="white", alpha=0.8),
+    )
     fig.savefig(path)
     plt.close(fig)
 
 
 def fig06(plt, path, validations):
     fig, axes = plt.subplots(1, 3, figsize=(12.0, 3.8), sharey=True, layout="constrained")
-    for ax, (cmq, t, numeric, analytic, error, cycles) in zip(axes, validations):
+    for ax, (cmq, t, numeric, analytic, error, _cycles) in zip(axes, validations):
         ax.plot(t * 1e3, analytic, color="0.2", lw=2.4, alpha=0.45, label="analytic (Eq. 12)")
         ax.plot(t * 1e3, numeric, color="#1f77b4", lw=1.0, ls="--", label="numeric (Euler + RK45)")
         ax.set_title(rf"$C_{{m_q}}$ = {cmq:+.1f}:  max error {error:.1e} deg")
         ax.set_xlabel("time (ms)")
     axes[0].set_ylabel(r"$\alpha$ (deg)")
     axes[0].legend(loc="upper left")
-    fig.suptitle("Cauchy-Euler validation: m = 0.08 kg, Iyy = 1e-5 kg m$^2$, d = 0.05 m, "
-                 r"$\rho$ = 1.2 kg/m$^3$, $C_A$ = 1.6, $C_{m_\alpha}$ = -0.15 /rad, "
-                 "V 850 to 425 m/s", fontsize=10)
+    fig.suptitle(
+        "Cauchy-Euler validation: m = 0.08 kg, Iyy = 1e-5 kg m$^2$, d = 0.05 m, "
+        r"$\rho$ = 1.2 kg/m$^3$, $C_A$ = 1.6, $C_{m_\alpha}$ = -0.15 /rad, "
+        "V 850 to 425 m/s",
+        fontsize=10,
+    )
     fig.savefig(path)
     plt.close(fig)
 
@@ -248,13 +340,21 @@ def fig07(plt, path, history):
     ax.set_ylim(-limit, limit)
     onset = float(np.interp(-2.8, -history.mach, history.time))
     ax.axvline(onset, color="#d62728", lw=1.2, ls="--")
-    ax.annotate("Mach 2.8: damping turns unstable", xy=(onset, 0.8 * limit),
-                xytext=(onset - 3.0, 0.8 * limit), ha="right", va="center", fontsize=9,
-                color="#d62728", arrowprops=dict(arrowstyle="->", color="#d62728", lw=0.8))
+    ax.annotate(
+        "Mach 2.8: damping turns unstable",
+        xy=(onset, 0.8 * limit),
+        xytext=(onset - 3.0, 0.8 * limit),
+        ha="right",
+        va="center",
+        fontsize=9,
+        color="#d62728",
+        arrowprops=dict(arrowstyle="->", color="#d62728", lw=0.8),
+    )
     ax.set_xlabel("time (s)")
     ax.set_ylabel(r"$\alpha$ (deg)")
-    ax.set_title(f"Aeroshell only, from Mach 6 (cf. paper Fig. 7); the run ends at Mach "
-                 f"{history.mach[-1]:.2f}", pad=28)
+    ax.set_title(
+        f"Aeroshell only, from Mach 6 (cf. paper Fig. 7); the run ends at Mach {history.mach[-1]:.2f}", pad=28
+    )
     _mach_lines(ax, history)
     fig.savefig(path)
     plt.close(fig)
@@ -272,14 +372,25 @@ def fig09(plt, path, histories):
             ax.axhline(sign * 10.0, color="0.3", lw=0.8, ls="--")
         if h.time_alpha_10 is not None:
             ax.axvspan(h.time_alpha_10, h.time[-1], color="#f2c14e", alpha=0.3, lw=0)
-            ax.annotate(rf"|$\alpha$| > 10 deg from Mach {h.mach_alpha_10:.2f}"
-                        f"\n(paper: {PAPER_NOMINAL[siad]:.2f})",
-                        xy=(h.time_alpha_10, -0.84 * limit), xytext=(6, 0),
-                        textcoords="offset points", fontsize=9, va="center",
-                        bbox=dict(boxstyle="round", fc="white", ec="0.6", alpha=0.9))
+            ax.annotate(
+                rf"|$\alpha$| > 10 deg from Mach {h.mach_alpha_10:.2f}"
+                f"\n(paper: {PAPER_NOMINAL[siad]:.2f})",
+                xy=(h.time_alpha_10, -0.84 * limit),
+                xytext=(6, 0),
+                textcoords="offset points",
+                fontsize=9,
+                va="center",
+                bbox=dict(boxstyle="round", fc="white", ec="0.6", alpha=0.9),
+            )
         if h.deploy_time is not None:
-            ax.annotate("SIAD deploy", xy=(h.deploy_time, 0.85 * limit), xytext=(4, 0),
-                        textcoords="offset points", fontsize=8, color="0.3")
+            ax.annotate(
+                "SIAD deploy",
+                xy=(h.deploy_time, 0.85 * limit),
+                xytext=(4, 0),
+                textcoords="offset points",
+                fontsize=8,
+                color="0.3",
+            )
         ax.set_xlabel("time (s)")
         ax.set_title(SIAD_LABEL[siad].capitalize() + ", nominal MSL pitch damping", pad=28)
         _mach_lines(ax, h)
@@ -290,49 +401,80 @@ def fig09(plt, path, histories):
 
 def _sweep_panel(ax, points, parameter, xlabel):
     from matplotlib.lines import Line2D
+
     floor = 0.8
     handles = []
     for siad in SIADS:
         pts = [p for p in points if p.siad == siad]
         x = np.array([p.value for p in pts])
         y = np.array([np.nan if p.mach_alpha_10 is None else p.mach_alpha_10 for p in pts])
-        handles += ax.plot(x, y, "o-", color=SIAD_COLOR[siad], ms=4, lw=1.4,
-                           label=SIAD_LABEL[siad])
+        handles += ax.plot(x, y, "o-", color=SIAD_COLOR[siad], ms=4, lw=1.4, label=SIAD_LABEL[siad])
         never = np.isnan(y)
         if never.any():
-            ax.plot(x[never], np.full(never.sum(), floor), "v", color=SIAD_COLOR[siad], ms=7,
-                    mfc="none", mew=1.4)
+            ax.plot(
+                x[never], np.full(never.sum(), floor), "v", color=SIAD_COLOR[siad], ms=7, mfc="none", mew=1.4
+            )
     ax.axhline(floor, color="0.5", lw=0.8, ls=":")
     if any(p.mach_alpha_10 is None for p in points):
-        handles.append(Line2D([], [], ls="none", marker="v", mfc="none", mec="0.3", mew=1.4,
-                              ms=7, label="never above 10 deg (run ends at Mach 0.8)"))
+        handles.append(
+            Line2D(
+                [],
+                [],
+                ls="none",
+                marker="v",
+                mfc="none",
+                mec="0.3",
+                mew=1.4,
+                ms=7,
+                label="never above 10 deg (run ends at Mach 0.8)",
+            )
+        )
     ax.set_xlabel(xlabel)
     ax.set_ylabel(r"$M_{\alpha=10^\circ}$")
     ax.set_ylim(floor - 0.15, 3.0)
-    ax.legend(handles=handles,
-              loc="upper left" if parameter in ("cmq-max", "cmq-scale") else "upper right")
+    ax.legend(handles=handles, loc="upper left" if parameter in ("cmq-max", "cmq-scale") else "upper right")
     ax.set_title(r"Mach number where |$\alpha$| first exceeds 10 deg")
 
 
 def fig_sweep(plt, path, parameter, points, model):
     _, xlabel, example, example_title, alpha_max, mach_range, level = FIGURES[parameter]
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12.5, 4.4), layout="constrained",
-                                      gridspec_kw={"width_ratios": [1.0, 1.15]})
+    fig, (left, right) = plt.subplots(
+        1, 2, figsize=(12.5, 4.4), layout="constrained", gridspec_kw={"width_ratios": [1.0, 1.15]}
+    )
     _sweep_panel(left, points, parameter, xlabel)
     mach = model.table.mach
     values = model.siad_slices(mach, example)
-    filled = _surface(right, mach, model.alpha_grid_deg, values, alpha_max,
-                      f"Example SIAD $C_{{m_q}}$, {example_title}",
-                      reference=None if level is None else model.aeroshell_slices(mach),
-                      level=level, mach_range=mach_range)
-    note = ("the $C_{m_q}$ = 0 contour is unchanged by scaling" if level is None
-            else f"dashed: nominal (MSL) $C_{{m_q}}$ = {level:g} contour")
-    right.text(0.99, 0.02, note, transform=right.transAxes,
-               ha="right", va="bottom", fontsize=8,
-               bbox=dict(boxstyle="round", fc="white", alpha=0.8))
+    filled = _surface(
+        right,
+        mach,
+        model.alpha_grid_deg,
+        values,
+        alpha_max,
+        f"Example SIAD $C_{{m_q}}$, {example_title}",
+        reference=None if level is None else model.aeroshell_slices(mach),
+        level=level,
+        mach_range=mach_range,
+    )
+    note = (
+        "the $C_{m_q}$ = 0 contour is unchanged by scaling"
+        if level is None
+        else f"dashed: nominal (MSL) $C_{{m_q}}$ = {level:g} contour"
+    )
+    right.text(
+        0.99,
+        0.02,
+        note,
+        transform=right.transAxes,
+        ha="right",
+        va="bottom",
+        fontsize=8,
+        bbox=dict(boxstyle="round", fc="white", alpha=0.8),
+    )
     _colorbar(fig, filled, right)
-    fig.suptitle(f"Paper {PARAMETERS[parameter][2]}: SIAD pitch damping {example_title.split(' ')[0]}"
-                 f" ({parameter})", fontsize=11)
+    fig.suptitle(
+        f"Paper {PARAMETERS[parameter][2]}: SIAD pitch damping {example_title.split(' ')[0]} ({parameter})",
+        fontsize=11,
+    )
     fig.savefig(path)
     plt.close(fig)
 
@@ -346,7 +488,8 @@ RECONSTRUCTED_NOTE = (
     "(MER ballistic range, Hill's SIAD database, the MSL AerospaceComputing reduction, "
     "Mitcheltree), which are not public. The nominal Mach numbers were calibration targets, so "
     "agreement there is by construction; the other rows test statements the calibration had to "
-    "respect.")
+    "respect."
+)
 
 
 def _fmt(value, spec=".3f"):
@@ -371,53 +514,102 @@ def results_rows(histories, sweeps, validations):
     for siad in SIADS:
         ours = nominal[siad]
         ok = ours is not None and abs(ours - PAPER_NOMINAL[siad]) <= 0.05
-        rows.append((f"nominal M_alpha=10, {SIAD_LABEL[siad]}", f"{PAPER_NOMINAL[siad]:.2f}",
-                     _fmt(ours), "yes" if ok else "no",
-                     "calibration target; accepted within +-0.05"))
+        rows.append(
+            (
+                f"nominal M_alpha=10, {SIAD_LABEL[siad]}",
+                f"{PAPER_NOMINAL[siad]:.2f}",
+                _fmt(ours),
+                "yes" if ok else "no",
+                "calibration target; accepted within +-0.05",
+            )
+        )
     iso, tc = histories["isotensoid"], histories["tension_cone"]
     k = int(round(iso.deploy_time / (iso.time[1] - iso.time[0])))
-    diff = float(np.max(np.abs(iso.alpha_deg[:k + 1] - tc.alpha_deg[:k + 1])))
-    rows.append(("iso and tc identical before deployment (Mach 6 to 5)", "identical",
-                 f"max |delta alpha| = {diff:.1e} deg", "yes" if diff < 1e-5 else "no",
-                 "differences are the solver's rounding in the step that straddles deployment"))
+    diff = float(np.max(np.abs(iso.alpha_deg[: k + 1] - tc.alpha_deg[: k + 1])))
+    rows.append(
+        (
+            "iso and tc identical before deployment (Mach 6 to 5)",
+            "identical",
+            f"max |delta alpha| = {diff:.1e} deg",
+            "yes" if diff < 1e-5 else "no",
+            "differences are the solver's rounding in the step that straddles deployment",
+        )
+    )
     none = histories[None]
     onset = int(np.argmax(none.mach <= 2.8))
-    damped = bool(np.all(np.diff(none.envelope_deg[:onset + 1]) <= 1e-6))
+    damped = bool(np.all(np.diff(none.envelope_deg[: onset + 1]) <= 1e-6))
     grows = bool(none.envelope_deg[-1] > 10 * none.envelope_deg[onset])
-    rows.append(("aeroshell only: damped above Mach 2.8, unstable below", "unstable below 2.8 "
-                 "(no number given)",
-                 f"envelope {none.envelope_deg[0]:.2f} -> {none.envelope_deg[onset]:.2f} deg "
-                 f"(Mach 6 -> 2.8), {none.envelope_deg[-1]:.1f} deg at Mach {none.mach[-1]:.2f}; "
-                 f"M_alpha=10 = {_fmt(none.mach_alpha_10)}",
-                 "yes" if damped and grows else "no", "harmonic envelope sqrt(a^2 + a'^2/C)"))
+    rows.append(
+        (
+            "aeroshell only: damped above Mach 2.8, unstable below",
+            "unstable below 2.8 (no number given)",
+            f"envelope {none.envelope_deg[0]:.2f} -> {none.envelope_deg[onset]:.2f} deg "
+            f"(Mach 6 -> 2.8), {none.envelope_deg[-1]:.1f} deg at Mach {none.mach[-1]:.2f}; "
+            f"M_alpha=10 = {_fmt(none.mach_alpha_10)}",
+            "yes" if damped and grows else "no",
+            "harmonic envelope sqrt(a^2 + a'^2/C)",
+        )
+    )
     worst = max(v[4] for v in validations)
-    rows.append(("Cauchy-Euler validation, C_mq = " + ", ".join(f"{v[0]:+.1f}" for v in validations),
-                 "'nearly perfectly'", f"max error {worst:.1e} deg", "yes" if worst < 0.01 else "no",
-                 "siad-sim's ballistic-range shot (the paper's Ref. 15 values are not public)"))
+    rows.append(
+        (
+            "Cauchy-Euler validation, C_mq = " + ", ".join(f"{v[0]:+.1f}" for v in validations),
+            "'nearly perfectly'",
+            f"max error {worst:.1e} deg",
+            "yes" if worst < 0.01 else "no",
+            "siad-sim's ballistic-range shot (the paper's Ref. 15 values are not public)",
+        )
+    )
     # Fig. 10: caps
     caps = sorted({p.value for p in sweeps.get("cmq-max", []) if p.value >= 1.5})
     if caps:
-        moves = [abs(_lookup(sweeps, "cmq-max", s, c).mach_alpha_10 - nominal[s])
-                 for s in SIADS for c in caps if _lookup(sweeps, "cmq-max", s, c).mach_alpha_10]
+        moves = [
+            abs(_lookup(sweeps, "cmq-max", s, c).mach_alpha_10 - nominal[s])
+            for s in SIADS
+            for c in caps
+            if _lookup(sweeps, "cmq-max", s, c).mach_alpha_10
+        ]
         largest = max(moves) if moves else math.nan
-        rows.append(("cap C_mq,max >= 1.5", "little benefit",
-                     f"largest change from nominal {largest:.3f} (caps {', '.join(f'{c:g}' for c in caps)})",
-                     "yes" if largest < 0.1 else "no", "accepted: < 0.1 in Mach"))
+        rows.append(
+            (
+                "cap C_mq,max >= 1.5",
+                "little benefit",
+                f"largest change from nominal {largest:.3f} (caps {', '.join(f'{c:g}' for c in caps)})",
+                "yes" if largest < 0.1 else "no",
+                "accepted: < 0.1 in Mach",
+            )
+        )
     murman = _lookup(sweeps, "cmq-max", "tension_cone", 0.18)
     if murman is not None:
         ok = murman.mach_alpha_10 is None or murman.mach_alpha_10 < 1.0
-        rows.append(("tension cone, C_mq,max = 0.18 (Murman)", "below 10 deg until subsonic",
-                     _fmt(murman.mach_alpha_10), "yes" if ok else "no", ""))
+        rows.append(
+            (
+                "tension cone, C_mq,max = 0.18 (Murman)",
+                "below 10 deg until subsonic",
+                _fmt(murman.mach_alpha_10),
+                "yes" if ok else "no",
+                "",
+            )
+        )
     # Fig. 12: Mach shift
     for shift in (0.5, 1.0):
-        drops = [(s, nominal[s] - _lookup(sweeps, "cmq-dmach", s, shift).mach_alpha_10)
-                 for s in SIADS if _lookup(sweeps, "cmq-dmach", s, shift) is not None
-                 and _lookup(sweeps, "cmq-dmach", s, shift).mach_alpha_10 is not None]
+        drops = [
+            (s, nominal[s] - _lookup(sweeps, "cmq-dmach", s, shift).mach_alpha_10)
+            for s in SIADS
+            if _lookup(sweeps, "cmq-dmach", s, shift) is not None
+            and _lookup(sweeps, "cmq-dmach", s, shift).mach_alpha_10 is not None
+        ]
         if drops:
             ok = all(abs(d - shift) <= 0.15 for _, d in drops)
-            rows.append((f"Delta Mach = {shift:g}", f"M_alpha=10 lower by ~{shift:g}",
-                         ", ".join(f"{SIAD_LABEL[s]} -{d:.3f}" for s, d in drops),
-                         "yes" if ok else "no", "accepted: shift +- 0.15"))
+            rows.append(
+                (
+                    f"Delta Mach = {shift:g}",
+                    f"M_alpha=10 lower by ~{shift:g}",
+                    ", ".join(f"{SIAD_LABEL[s]} -{d:.3f}" for s, d in drops),
+                    "yes" if ok else "no",
+                    "accepted: shift +- 0.15",
+                )
+            )
     # Fig. 13: alpha shift
     if sweeps.get("cmq-dalpha"):
         ok, text = True, []
@@ -425,11 +617,19 @@ def results_rows(histories, sweeps, validations):
             vals = [p.mach_alpha_10 for p in sweeps["cmq-dalpha"] if p.siad == s]
             vals = [-math.inf if v is None else v for v in vals]
             ok &= all(b <= a + 1e-4 for a, b in zip(vals, vals[1:]))
-            text.append(f"{SIAD_LABEL[s]} {_fmt(None if vals[0] == -math.inf else vals[0])} -> "
-                        f"{_fmt(None if vals[-1] == -math.inf else vals[-1])}")
-        rows.append(("larger Delta alpha", "lower M_alpha=10", "; ".join(text) + " (monotone)"
-                     if ok else "; ".join(text) + " (NOT monotone)", "yes" if ok else "no",
-                     "non-increasing to 1e-4"))
+            text.append(
+                f"{SIAD_LABEL[s]} {_fmt(None if vals[0] == -math.inf else vals[0])} -> "
+                f"{_fmt(None if vals[-1] == -math.inf else vals[-1])}"
+            )
+        rows.append(
+            (
+                "larger Delta alpha",
+                "lower M_alpha=10",
+                "; ".join(text) + " (monotone)" if ok else "; ".join(text) + " (NOT monotone)",
+                "yes" if ok else "no",
+                "non-increasing to 1e-4",
+            )
+        )
     # Fig. 11: scale
     if sweeps.get("cmq-scale"):
         ok, text = True, []
@@ -439,9 +639,15 @@ def results_rows(histories, sweeps, validations):
             ok &= all(_below(a, b) or a == b for a, b in zip(vals, vals[1:]))
             half = _lookup(sweeps, "cmq-scale", s, 0.5)
             text.append(f"{SIAD_LABEL[s]}: lambda 0.5 -> {_fmt(half.mach_alpha_10) if half else 'n/a'}")
-        rows.append(("scale lambda from 0 to 1", "much like capping", "; ".join(text)
-                     + ("; non-decreasing in lambda" if ok else "; NOT monotone"),
-                     "yes" if ok else "no", "compare the left panels of Figs. 10 and 11"))
+        rows.append(
+            (
+                "scale lambda from 0 to 1",
+                "much like capping",
+                "; ".join(text) + ("; non-decreasing in lambda" if ok else "; NOT monotone"),
+                "yes" if ok else "no",
+                "compare the left panels of Figs. 10 and 11",
+            )
+        )
     # all sweeps: tension cone below isotensoid
     pairs = bad = 0
     for parameter, points in sweeps.items():
@@ -451,22 +657,32 @@ def results_rows(histories, sweeps, validations):
                 pairs += 1
                 bad += not _below(a.mach_alpha_10, b.mach_alpha_10)
     if pairs:
-        rows.append(("tension cone reaches 10 deg at a lower Mach than the isotensoid",
-                     "always", f"{pairs - bad} of {pairs} swept values",
-                     "yes" if bad == 0 else "no", "never-exceeding counts as lower; both never: tie"))
+        rows.append(
+            (
+                "tension cone reaches 10 deg at a lower Mach than the isotensoid",
+                "always",
+                f"{pairs - bad} of {pairs} swept values",
+                "yes" if bad == 0 else "no",
+                "never-exceeding counts as lower; both never: tie",
+            )
+        )
     return rows
 
 
 def write_results(out: Path, rows) -> list[Path]:
     md = out / "results.md"
-    header = ("| quantity | paper | siad-sim | agrees | note |\n"
-              "|---|---|---|---|---|\n")
-    cell = lambda text: str(text).replace("|", "\\|")  # noqa: E731
+    header = "| quantity | paper | siad-sim | agrees | note |\n|---|---|---|---|---|\n"
+
+    def cell(text):
+        return str(text).replace("|", "\\|")
+
     lines = "".join("| " + " | ".join(cell(c) for c in row) + " |\n" for row in rows)
-    md.write_text("# siad-sim against the paper\n\n"
-                  "Oscillation of Supersonic Inflatable Aerodynamic Decelerators at Mars: the "
-                  "paper's numbers and statements beside siad-sim's.\n\n"
-                  f"**Data provenance.** {RECONSTRUCTED_NOTE}\n\n" + header + lines)
+    md.write_text(
+        "# siad-sim against the paper\n\n"
+        "Oscillation of Supersonic Inflatable Aerodynamic Decelerators at Mars: the "
+        "paper's numbers and statements beside siad-sim's.\n\n"
+        f"**Data provenance.** {RECONSTRUCTED_NOTE}\n\n" + header + lines
+    )
     path_csv = out / "results.csv"
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
@@ -478,6 +694,7 @@ def write_results(out: Path, rows) -> list[Path]:
 
 
 # --- entry point -------------------------------------------------------------------------------
+
 
 def regenerate(out_dir, progress=None, values=None, workers: int | None = None) -> list[Path]:
     """Run the paper's cases and write its figures and results table to out_dir.
@@ -491,8 +708,7 @@ def regenerate(out_dir, progress=None, values=None, workers: int | None = None) 
     chosen = {p: list(FIGURE_VALUES[p]) for p in FIGURE_VALUES}
     for parameter, vals in (values or {}).items():
         if parameter not in FIGURE_VALUES:
-            raise ValueError(f"values: unknown sweep {parameter!r}; accepted are "
-                             f"{', '.join(FIGURE_VALUES)}")
+            raise ValueError(f"values: unknown sweep {parameter!r}; accepted are {', '.join(FIGURE_VALUES)}")
         chosen[parameter] = [float(v) for v in vals]
     if workers is None:
         workers = int(os.environ.get("SIAD_SIM_PAPER_WORKERS", "2"))

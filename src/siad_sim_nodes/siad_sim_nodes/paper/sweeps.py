@@ -31,21 +31,39 @@ class SweepPoint:
     mach_final: float
 
     def as_dict(self) -> dict:
-        return {"parameter": self.parameter, "value": self.value, "siad": self.siad,
-                "mach_alpha_10": self.mach_alpha_10, "time_alpha_10_s": self.time_alpha_10_s,
-                "mach_final": self.mach_final}
+        return {
+            "parameter": self.parameter,
+            "value": self.value,
+            "siad": self.siad,
+            "mach_alpha_10": self.mach_alpha_10,
+            "time_alpha_10_s": self.time_alpha_10_s,
+            "mach_final": self.mach_final,
+        }
 
 
-def run_sweep(parameter: str, values, siads=("isotensoid", "tension_cone"),
-              base: CaseConfig | None = None, progress=None) -> list[SweepPoint]:
+def run_sweep(
+    parameter: str,
+    values,
+    siads=("isotensoid", "tension_cone"),
+    base: CaseConfig | None = None,
+    progress=None,
+) -> list[SweepPoint]:
     """Run every case of the sweep with the reference integrators."""
     points = []
     cases = sweep_cases(parameter, values, siads, base)
-    for index, (siad, value, config) in enumerate(cases):
+    for index, (_siad, value, config) in enumerate(cases):
         result = run_case(config)
         summary = result.summary()
-        points.append(SweepPoint(parameter, float(value), summary["siad"], summary["mach_alpha_10"],
-                                 summary["time_alpha_10_s"], summary["mach_final"]))
+        points.append(
+            SweepPoint(
+                parameter,
+                float(value),
+                summary["siad"],
+                summary["mach_alpha_10"],
+                summary["time_alpha_10_s"],
+                summary["mach_final"],
+            )
+        )
         if progress:
             progress(index + 1, len(cases))
     return points

@@ -7,8 +7,30 @@
 The recorder node itself is `siad_sim_nodes.nodes.recorder`.
 """
 
-from .bag import (BagError, BagReader, BagWriter, RecordedMessage, RepairReport, TopicInfo,
-                  message_definition, open_bag, repair_bag, stamp_ns, type_description_hash)
+from .bag import (
+    BagError,
+    BagReader,
+    BagWriter,
+    RecordedMessage,
+    RepairReport,
+    TopicInfo,
+    message_definition,
+    open_bag,
+    repair_bag,
+    stamp_ns,
+    type_description_hash,
+)
 
-__all__ = ["BagError", "BagReader", "BagWriter", "RecordedMessage", "RepairReport", "TopicInfo",
-           "message_definition", "open_bag", "repair_bag", "stamp_ns", "type_description_hash"]
+__all__ = [
+    "BagError",
+    "BagReader",
+    "BagWriter",
+    "RecordedMessage",
+    "RepairReport",
+    "TopicInfo",
+    "message_definition",
+    "open_bag",
+    "repair_bag",
+    "stamp_ns",
+    "type_description_hash",
+]

@@ -33,9 +33,9 @@ import os
 import re
 import struct
 import time
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator
 
 import yaml
 import zstandard
@@ -47,8 +47,8 @@ from mcap.records import Channel, Chunk, Header, Message, Schema
 from mcap.stream_reader import CRCValidationError, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
-from ..interface import topics as topic_names
 from ..errors import ConfigurationError
+from ..interface import topics as topic_names
 
 METADATA_FILE = "metadata.yaml"
 METADATA_VERSION = 9
@@ -66,8 +66,25 @@ BACKUP_SUFFIX = ".orig"
 _NS = 1_000_000_000
 
 _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
-_PRIMITIVES = frozenset({"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16",
-                         "uint16", "int32", "uint32", "int64", "uint64", "string", "wstring"})
+_PRIMITIVES = frozenset(
+    {
+        "bool",
+        "byte",
+        "char",
+        "float32",
+        "float64",
+        "int8",
+        "uint8",
+        "int16",
+        "uint16",
+        "int32",
+        "uint32",
+        "int64",
+        "uint64",
+        "string",
+        "wstring",
+    }
+)
 
 
 class BagError(ConfigurationError):
@@ -75,6 +92,7 @@ class BagError(ConfigurationError):
 
 
 # --- interface definitions ------------------------------------------------------------------------
+
 
 def _split_type(type_name: str) -> tuple[str, str, str]:
     """'pkg/msg/Type' or 'pkg/Type' -> (pkg, 'msg', 'Type')."""
@@ -95,14 +113,15 @@ def _interface_file(type_name: str, suffix: str) -> Path:
     except (KeyError, LookupError, OSError) as exc:
         raise ConfigurationError(
             f"interface package {package!r} not found in the ament index ({exc}); "
-            "run under tools/env.sh, which sets AMENT_PREFIX_PATH") from None
+            "run under tools/env.sh, which sets AMENT_PREFIX_PATH"
+        ) from None
     path = share / namespace / f"{name}{suffix}"
     if not path.is_file():
         raise ConfigurationError(f"{path}: interface file of {type_name} missing")
     return path
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _msg_text(type_name: str) -> str:
     return _interface_file(type_name, ".msg").read_text()
 
@@ -117,7 +136,7 @@ def _dependencies(text: str, package: str) -> list[str]:
     return sorted(found)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def message_definition(type_name: str) -> str:
     """The complete `ros2msg` definition of TYPE_NAME, byte for byte as rosbag2 stores it."""
     seen: set[str] = set()
@@ -133,7 +152,7 @@ def message_definition(type_name: str) -> str:
     return append(type_name)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def type_description_hash(type_name: str) -> str:
     """The RIHS01 type hash of TYPE_NAME (from the rosidl-generated TYPE.json)."""
     package, namespace, name = _split_type(type_name)
@@ -158,17 +177,34 @@ def stamp_ns(data: bytes) -> int:
     return max(0, sec * _NS + nanosec)
 
 
-def qos_dict(*, history: str, depth: int, reliability: str, durability: str, deadline_ns: int,
-             lifespan_ns: int, liveliness: str, liveliness_lease_duration_ns: int,
-             avoid_ros_namespace_conventions: bool = False) -> dict:
+def qos_dict(
+    *,
+    history: str,
+    depth: int,
+    reliability: str,
+    durability: str,
+    deadline_ns: int,
+    lifespan_ns: int,
+    liveliness: str,
+    liveliness_lease_duration_ns: int,
+    avoid_ros_namespace_conventions: bool = False,
+) -> dict:
     """One offered QoS profile in rosbag2 v9 form (policy names lower case, durations sec/nsec)."""
+
     def duration(ns: int) -> dict:
         return {"sec": ns // _NS, "nsec": ns % _NS}
-    return {"history": history, "depth": int(depth), "reliability": reliability,
-            "durability": durability, "deadline": duration(deadline_ns),
-            "lifespan": duration(lifespan_ns), "liveliness": liveliness,
-            "liveliness_lease_duration": duration(liveliness_lease_duration_ns),
-            "avoid_ros_namespace_conventions": bool(avoid_ros_namespace_conventions)}
+
+    return {
+        "history": history,
+        "depth": int(depth),
+        "reliability": reliability,
+        "durability": durability,
+        "deadline": duration(deadline_ns),
+        "lifespan": duration(lifespan_ns),
+        "liveliness": liveliness,
+        "liveliness_lease_duration": duration(liveliness_lease_duration_ns),
+        "avoid_ros_namespace_conventions": bool(avoid_ros_namespace_conventions),
+    }
 
 
 def _qos_text(profiles: list[dict]) -> str:
@@ -183,6 +219,7 @@ def _qos_from_text(text: str) -> list[dict]:
 
 
 # --- metadata.yaml --------------------------------------------------------------------------------
+
 
 @dataclass
 class TopicInfo:
@@ -216,28 +253,37 @@ def _metadata(files: list[_FileStats], infos: Iterable[TopicInfo]) -> dict:
         "starting_time": {"nanoseconds_since_epoch": start},
         "message_count": sum(t.message_count for t in infos),
         "topics_with_message_count": [
-            {"topic_metadata": {"name": t.name, "type": t.type,
-                                "serialization_format": MESSAGE_ENCODING,
-                                "offered_qos_profiles": t.offered_qos_profiles,
-                                "type_description_hash": t.type_description_hash},
-             "message_count": t.message_count}
-            for t in infos],
+            {
+                "topic_metadata": {
+                    "name": t.name,
+                    "type": t.type,
+                    "serialization_format": MESSAGE_ENCODING,
+                    "offered_qos_profiles": t.offered_qos_profiles,
+                    "type_description_hash": t.type_description_hash,
+                },
+                "message_count": t.message_count,
+            }
+            for t in infos
+        ],
         "compression_format": "",
         "compression_mode": "",
         "relative_file_paths": [f.name for f in files],
-        "files": [{"path": f.name,
-                   "starting_time": {"nanoseconds_since_epoch": f.start_ns if f.message_count else 0},
-                   "duration": {"nanoseconds": f.end_ns - f.start_ns if f.message_count else 0},
-                   "message_count": f.message_count}
-                  for f in files],
+        "files": [
+            {
+                "path": f.name,
+                "starting_time": {"nanoseconds_since_epoch": f.start_ns if f.message_count else 0},
+                "duration": {"nanoseconds": f.end_ns - f.start_ns if f.message_count else 0},
+                "message_count": f.message_count,
+            }
+            for f in files
+        ],
         "custom_data": None,
         "ros_distro": ROS_DISTRO,
     }
 
 
 def _dump_metadata(info: dict) -> str:
-    return yaml.safe_dump({"rosbag2_bagfile_information": info}, default_flow_style=False,
-                          sort_keys=False)
+    return yaml.safe_dump({"rosbag2_bagfile_information": info}, default_flow_style=False, sort_keys=False)
 
 
 def _write_metadata(folder: Path, info: dict) -> Path:
@@ -250,6 +296,7 @@ def _write_metadata(folder: Path, info: dict) -> Path:
 
 # --- writing --------------------------------------------------------------------------------------
 
+
 class BagWriter:
     """Writes one recording: FOLDER/metadata.yaml and FOLDER/FOLDER_0.mcap.
 
@@ -261,12 +308,13 @@ class BagWriter:
     process killed afterwards loses nothing written before it (`repair_bag` recovers it).
     """
 
-    def __init__(self, folder: str | os.PathLike, chunk_size: int = CHUNK_SIZE,
-                 library: str = LIBRARY):
+    def __init__(self, folder: str | os.PathLike, chunk_size: int = CHUNK_SIZE, library: str = LIBRARY):
         folder = Path(folder)
         if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
-            raise BagError(f"{folder}: exists and is not an empty folder; accepted is a new "
-                           "folder path (a recording is never overwritten)")
+            raise BagError(
+                f"{folder}: exists and is not an empty folder; accepted is a new "
+                "folder path (a recording is never overwritten)"
+            )
         try:
             folder.mkdir(parents=True, exist_ok=True)
             self.mcap_path = folder / f"{folder.name}_0.mcap"
@@ -311,13 +359,19 @@ class BagWriter:
         info = self._topics[topic]
         schema = self._schemas.get(info.type)
         if schema is None:
-            schema = self._writer.register_schema(info.type, SCHEMA_ENCODING,
-                                                  message_definition(info.type).encode())
+            schema = self._writer.register_schema(
+                info.type, SCHEMA_ENCODING, message_definition(info.type).encode()
+            )
             self._schemas[info.type] = schema
         channel = self._writer.register_channel(
-            topic, MESSAGE_ENCODING, schema,
-            {"offered_qos_profiles": _qos_text(info.offered_qos_profiles),
-             "topic_type_hash": info.type_description_hash})
+            topic,
+            MESSAGE_ENCODING,
+            schema,
+            {
+                "offered_qos_profiles": _qos_text(info.offered_qos_profiles),
+                "topic_type_hash": info.type_description_hash,
+            },
+        )
         self._channels[topic] = channel
         return channel
 
@@ -327,8 +381,9 @@ class BagWriter:
         if channel is None:
             channel = self._open_channel(topic)
         info = self._topics[topic]
-        self._writer.add_message(channel, log_time_ns, data, publish_time_ns,
-                                 sequence=info.message_count & 0xFFFFFFFF)
+        self._writer.add_message(
+            channel, log_time_ns, data, publish_time_ns, sequence=info.message_count & 0xFFFFFFFF
+        )
         info.message_count += 1
         if self._start_ns is None or log_time_ns < self._start_ns:
             self._start_ns = log_time_ns
@@ -360,8 +415,13 @@ class BagWriter:
             return self.folder / METADATA_FILE
         info = self.metadata()
         self._writer.flush()
-        self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
-            info, default_flow_style=False, sort_keys=False), "ROS_DISTRO": ROS_DISTRO})
+        self._writer.add_metadata(
+            "rosbag2",
+            {
+                "serialized_metadata": yaml.safe_dump(info, default_flow_style=False, sort_keys=False),
+                "ROS_DISTRO": ROS_DISTRO,
+            },
+        )
         self._writer.finish()
         self._final_size = self._stream.tell()
         self._stream.close()
@@ -370,6 +430,7 @@ class BagWriter:
 
 
 # --- reading and validating ---------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class RecordedMessage:
@@ -387,8 +448,9 @@ def _check_project(pairs: Iterable[tuple[str, str]], where: Path) -> None:
         expected = topic_names.TYPES.get(topic)
         if expected != type_name:
             what = "is not a siad-sim topic" if expected is None else f"should be {expected}"
-            raise BagError(f"{where}: not a siad-sim recording (topic {topic} of type "
-                           f"{type_name or 'unknown'} {what})")
+            raise BagError(
+                f"{where}: not a siad-sim recording (topic {topic} of type {type_name or 'unknown'} {what})"
+            )
 
 
 def _check_magic(path: Path) -> None:
@@ -398,8 +460,9 @@ def _check_magic(path: Path) -> None:
     except OSError as exc:
         raise BagError(f"{path}: cannot read ({exc.strerror})") from None
     if head != MCAP_MAGIC:
-        raise BagError(f"{path}: not an MCAP file (bad magic); accepted is an .mcap file "
-                       "or a rosbag2 folder of them")
+        raise BagError(
+            f"{path}: not an MCAP file (bad magic); accepted is an .mcap file or a rosbag2 folder of them"
+        )
 
 
 def _summary(path: Path):
@@ -414,13 +477,17 @@ def _summary(path: Path):
                 raise McapError("no closing magic")
             summary = reader.get_summary()
     except (McapError, struct.error, ValueError, OSError) as exc:
-        raise BagError(f"{path}: truncated or corrupt MCAP ({exc}); the recorder was probably "
-                       f"killed: run `siad-sim bag repair` on it") from None
+        raise BagError(
+            f"{path}: truncated or corrupt MCAP ({exc}); the recorder was probably "
+            f"killed: run `siad-sim bag repair` on it"
+        ) from None
     if summary is None or summary.statistics is None:
         raise BagError(f"{path}: MCAP has no summary section; run `siad-sim bag repair` on it")
     if header.profile != PROFILE:
-        raise BagError(f"{path}: MCAP profile {header.profile!r} is not accepted; accepted is "
-                       f"{PROFILE!r} (a ROS 2 recording)")
+        raise BagError(
+            f"{path}: MCAP profile {header.profile!r} is not accepted; accepted is "
+            f"{PROFILE!r} (a ROS 2 recording)"
+        )
     return header, summary
 
 
@@ -429,10 +496,15 @@ def _topics_of_summary(summary) -> dict[str, TopicInfo]:
     counts = summary.statistics.channel_message_counts
     for channel in summary.channels.values():
         schema = summary.schemas.get(channel.schema_id)
-        info = infos.setdefault(channel.topic, TopicInfo(
-            channel.topic, schema.name if schema else "",
-            _qos_from_text(channel.metadata.get("offered_qos_profiles", "")),
-            channel.metadata.get("topic_type_hash", "")))
+        info = infos.setdefault(
+            channel.topic,
+            TopicInfo(
+                channel.topic,
+                schema.name if schema else "",
+                _qos_from_text(channel.metadata.get("offered_qos_profiles", "")),
+                channel.metadata.get("topic_type_hash", ""),
+            ),
+        )
         info.message_count += counts.get(channel.id, 0)
     return infos
 
@@ -445,21 +517,27 @@ def _resolve(path: Path) -> Path:
     """A bag folder or .mcap file from PATH, which may also be a bag's metadata.yaml or a run
     folder holding one bag."""
     if not path.exists():
-        raise BagError(f"{path}: no such file or folder; accepted is a recording (a rosbag2 "
-                       "folder or an .mcap file)")
+        raise BagError(
+            f"{path}: no such file or folder; accepted is a recording (a rosbag2 folder or an .mcap file)"
+        )
     if path.is_file() and path.name == METADATA_FILE:
         return path.parent
     if path.is_file() or (path / METADATA_FILE).is_file() or _bag_files_in(path):
         return path
-    inner = sorted(p for p in path.iterdir() if p.is_dir() and ((p / METADATA_FILE).is_file()
-                                                                or _bag_files_in(p)))
+    inner = sorted(
+        p for p in path.iterdir() if p.is_dir() and ((p / METADATA_FILE).is_file() or _bag_files_in(p))
+    )
     if len(inner) == 1:
         return inner[0]
     if inner:
-        raise BagError(f"{path}: holds {len(inner)} recordings ({', '.join(p.name for p in inner)}); "
-                       "accepted is one recording")
-    raise BagError(f"{path}: not a recording (no {METADATA_FILE}, no .mcap file); accepted is "
-                   "a rosbag2 folder, an .mcap file or a run folder holding one")
+        raise BagError(
+            f"{path}: holds {len(inner)} recordings ({', '.join(p.name for p in inner)}); "
+            "accepted is one recording"
+        )
+    raise BagError(
+        f"{path}: not a recording (no {METADATA_FILE}, no .mcap file); accepted is "
+        "a rosbag2 folder, an .mcap file or a run folder holding one"
+    )
 
 
 def _load_metadata(folder: Path) -> dict:
@@ -467,28 +545,41 @@ def _load_metadata(folder: Path) -> dict:
     try:
         loaded = yaml.safe_load(path.read_text())
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise BagError(f"{path}: unreadable ({type(exc).__name__}); accepted is rosbag2 "
-                       "metadata (run `siad-sim bag repair` to rebuild it)") from None
+        raise BagError(
+            f"{path}: unreadable ({type(exc).__name__}); accepted is rosbag2 "
+            "metadata (run `siad-sim bag repair` to rebuild it)"
+        ) from None
     info = loaded.get("rosbag2_bagfile_information") if isinstance(loaded, dict) else None
     if not isinstance(info, dict):
         raise BagError(f"{path}: not rosbag2 metadata (no rosbag2_bagfile_information)")
     storage = info.get("storage_identifier")
     if storage != STORAGE_IDENTIFIER:
-        raise BagError(f"{path}: storage {storage!r} is not accepted; accepted is "
-                       f"{STORAGE_IDENTIFIER!r} (a siad-sim recording)")
+        raise BagError(
+            f"{path}: storage {storage!r} is not accepted; accepted is "
+            f"{STORAGE_IDENTIFIER!r} (a siad-sim recording)"
+        )
     version = info.get("version")
     if not isinstance(version, int) or not 1 <= version <= METADATA_VERSION:
-        raise BagError(f"{path}: metadata version {version!r} is not accepted; accepted is "
-                       f"1..{METADATA_VERSION}")
+        raise BagError(
+            f"{path}: metadata version {version!r} is not accepted; accepted is 1..{METADATA_VERSION}"
+        )
     return info
 
 
 class BagReader:
     """A validated, complete siad-sim recording (see `open_bag`)."""
 
-    def __init__(self, path: Path, files: list[Path], topics: dict[str, TopicInfo],
-                 schemas: dict[str, Schema], metadata: dict | None, start_ns: int, end_ns: int,
-                 chunk_count: int):
+    def __init__(
+        self,
+        path: Path,
+        files: list[Path],
+        topics: dict[str, TopicInfo],
+        schemas: dict[str, Schema],
+        metadata: dict | None,
+        start_ns: int,
+        end_ns: int,
+        chunk_count: int,
+    ):
         self.path = path
         """The bag folder, or the .mcap file itself for a bare file."""
         self.files = files
@@ -516,9 +607,15 @@ class BagReader:
     def _file_messages(path: Path, wanted: list[str] | None) -> Iterator[RecordedMessage]:
         with open(path, "rb") as stream:
             for schema, channel, message in SeekingReader(stream).iter_messages(
-                    topics=wanted, log_time_order=True):
-                yield RecordedMessage(channel.topic, schema.name if schema else "",
-                                      message.log_time, message.publish_time, message.data)
+                topics=wanted, log_time_order=True
+            ):
+                yield RecordedMessage(
+                    channel.topic,
+                    schema.name if schema else "",
+                    message.log_time,
+                    message.publish_time,
+                    message.data,
+                )
 
     def definition(self, type_name: str) -> str:
         """The recorded `ros2msg` definition of TYPE_NAME."""
@@ -529,6 +626,7 @@ class BagReader:
         decoder = self._decoders.get(message.type)
         if decoder is None:
             from mcap_ros2.decoder import DecoderFactory
+
             decoder = DecoderFactory().decoder_for(MESSAGE_ENCODING, self._schemas[message.type])
             self._decoders[message.type] = decoder
         return decoder(message.data)
@@ -546,15 +644,18 @@ def open_bag(path: str | os.PathLike) -> BagReader:
     metadata = None
     if bag.is_dir():
         if not (bag / METADATA_FILE).is_file():
-            raise BagError(f"{bag}: has .mcap files but no {METADATA_FILE} (the recorder was "
-                           "probably killed); run `siad-sim bag repair` on it")
+            raise BagError(
+                f"{bag}: has .mcap files but no {METADATA_FILE} (the recorder was "
+                "probably killed); run `siad-sim bag repair` on it"
+            )
         metadata = _load_metadata(bag)
         names = metadata.get("relative_file_paths") or []
         files = [bag / Path(str(n)).name for n in names]
         missing = [str(f) for f in files if not f.is_file()]
         if not files or missing:
-            raise BagError(f"{bag}: files named in {METADATA_FILE} missing: "
-                           f"{', '.join(missing) or 'none listed'}")
+            raise BagError(
+                f"{bag}: files named in {METADATA_FILE} missing: {', '.join(missing) or 'none listed'}"
+            )
     else:
         files = [bag]
     topics: dict[str, TopicInfo] = {}
@@ -562,8 +663,13 @@ def open_bag(path: str | os.PathLike) -> BagReader:
     starts, ends, chunks = [], [], 0
     for file in files:
         _, summary = _summary(file)
-        _check_project(((c.topic, summary.schemas[c.schema_id].name if c.schema_id in summary.schemas
-                         else "") for c in summary.channels.values()), file)
+        _check_project(
+            (
+                (c.topic, summary.schemas[c.schema_id].name if c.schema_id in summary.schemas else "")
+                for c in summary.channels.values()
+            ),
+            file,
+        )
         for schema in summary.schemas.values():
             schemas.setdefault(schema.name, schema)
         for name, info in _topics_of_summary(summary).items():
@@ -580,40 +686,54 @@ def open_bag(path: str | os.PathLike) -> BagReader:
         _check_against_metadata(bag, metadata, topics)
     else:
         topics = {t.name: t for t in sorted(topics.values(), key=_canonical_order)}
-    return BagReader(bag, files, topics, schemas, metadata, min(starts, default=0),
-                     max(ends, default=0), chunks)
+    return BagReader(
+        bag, files, topics, schemas, metadata, min(starts, default=0), max(ends, default=0), chunks
+    )
 
 
 def _check_against_metadata(bag: Path, metadata: dict, topics: dict[str, TopicInfo]) -> None:
     """Merge metadata.yaml's topic list into TOPICS (in its order); BagError where they disagree."""
     try:
-        listed = [(t["topic_metadata"], int(t["message_count"]))
-                  for t in metadata.get("topics_with_message_count") or []]
+        listed = [
+            (t["topic_metadata"], int(t["message_count"]))
+            for t in metadata.get("topics_with_message_count") or []
+        ]
         pairs = [(meta["name"], meta["type"]) for meta, _ in listed]
     except (KeyError, TypeError, ValueError):
-        raise BagError(f"{bag / METADATA_FILE}: malformed topics_with_message_count; run "
-                       "`siad-sim bag repair` to rebuild it") from None
+        raise BagError(
+            f"{bag / METADATA_FILE}: malformed topics_with_message_count; run "
+            "`siad-sim bag repair` to rebuild it"
+        ) from None
     _check_project(pairs, bag)
     for meta, count in listed:
         info = topics.get(meta["name"])
         recorded = info.message_count if info else 0
         if count != recorded:
-            raise BagError(f"{bag}: {METADATA_FILE} counts {count} messages on {meta['name']}, the "
-                           f"MCAP holds {recorded}; run `siad-sim bag repair` to rebuild it")
+            raise BagError(
+                f"{bag}: {METADATA_FILE} counts {count} messages on {meta['name']}, the "
+                f"MCAP holds {recorded}; run `siad-sim bag repair` to rebuild it"
+            )
         if info is None:
-            topics[meta["name"]] = TopicInfo(meta["name"], meta["type"],
-                                              list(meta.get("offered_qos_profiles") or []),
-                                              meta.get("type_description_hash", ""), 0)
+            topics[meta["name"]] = TopicInfo(
+                meta["name"],
+                meta["type"],
+                list(meta.get("offered_qos_profiles") or []),
+                meta.get("type_description_hash", ""),
+                0,
+            )
     unlisted = sorted(set(topics) - {name for name, _ in pairs})
     if unlisted:
-        raise BagError(f"{bag}: topics {', '.join(unlisted)} are in the MCAP but not in "
-                       f"{METADATA_FILE}; run `siad-sim bag repair` to rebuild it")
+        raise BagError(
+            f"{bag}: topics {', '.join(unlisted)} are in the MCAP but not in "
+            f"{METADATA_FILE}; run `siad-sim bag repair` to rebuild it"
+        )
     ordered = {name: topics[name] for name, _ in pairs}
     topics.clear()
     topics.update(ordered)
 
 
 # --- repair -----------------------------------------------------------------------------------------
+
 
 @dataclass
 class FileRepair:
@@ -647,9 +767,11 @@ class RepairReport:
             if f.backup is None:
                 out.append(f"{f.path}: complete, left untouched")
             else:
-                out.append(f"{f.path}: rebuilt from {f.chunks} complete chunks, {f.messages} "
-                           f"messages recovered, {f.dropped_bytes} trailing bytes dropped; "
-                           f"original kept as {f.backup}")
+                out.append(
+                    f"{f.path}: rebuilt from {f.chunks} complete chunks, {f.messages} "
+                    f"messages recovered, {f.dropped_bytes} trailing bytes dropped; "
+                    f"original kept as {f.backup}"
+                )
         if self.metadata_path is not None:
             if self.metadata_written:
                 kept = f"; previous kept as {self.metadata_backup}" if self.metadata_backup else ""
@@ -734,16 +856,22 @@ def _rewrite(found: _Recovered, tmp: Path) -> int:
     with open(tmp, "wb") as stream:
         writer = Writer(stream, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
         writer.start(profile=found.header.profile if found.header else PROFILE, library=library)
-        schema_ids = {old: writer.register_schema(s.name, s.encoding, s.data)
-                      for old, s in sorted(found.schemas.items())}
-        channel_ids = {old: writer.register_channel(c.topic, c.message_encoding,
-                                                    schema_ids.get(c.schema_id, 0), c.metadata)
-                       for old, c in sorted(found.channels.items())}
+        schema_ids = {
+            old: writer.register_schema(s.name, s.encoding, s.data)
+            for old, s in sorted(found.schemas.items())
+        }
+        channel_ids = {
+            old: writer.register_channel(
+                c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), c.metadata
+            )
+            for old, c in sorted(found.channels.items())
+        }
         for message in found.messages:
             channel = channel_ids.get(message.channel_id)
             if channel is not None:
-                writer.add_message(channel, message.log_time, message.data, message.publish_time,
-                                   message.sequence)
+                writer.add_message(
+                    channel, message.log_time, message.data, message.publish_time, message.sequence
+                )
                 written += 1
         writer.finish()
     return written
@@ -760,25 +888,35 @@ def repair_bag(path: str | os.PathLike) -> RepairReport:
     """
     target = Path(path)
     if not target.exists():
-        raise BagError(f"{target}: no such file or folder; accepted is a recording (a rosbag2 "
-                       "folder or an .mcap file)")
+        raise BagError(
+            f"{target}: no such file or folder; accepted is a recording (a rosbag2 folder or an .mcap file)"
+        )
     if target.is_dir():
         files = _bag_files_in(target)
         if not files:
-            raise BagError(f"{target}: not a recording (no .mcap file to repair); accepted is a "
-                           "rosbag2 folder with .mcap files, or an .mcap file")
+            raise BagError(
+                f"{target}: not a recording (no .mcap file to repair); accepted is a "
+                "rosbag2 folder with .mcap files, or an .mcap file"
+            )
         storage = _storage_of(_read_yaml(target / METADATA_FILE))
         if storage not in (None, STORAGE_IDENTIFIER):
-            raise BagError(f"{target / METADATA_FILE}: storage {storage!r} is not accepted; "
-                           f"accepted is {STORAGE_IDENTIFIER!r} (a siad-sim recording)")
+            raise BagError(
+                f"{target / METADATA_FILE}: storage {storage!r} is not accepted; "
+                f"accepted is {STORAGE_IDENTIFIER!r} (a siad-sim recording)"
+            )
     else:
         files = [target]
     plans = []
     for file in files:
         _check_magic(file)
         found = _scan(file)
-        _check_project(((c.topic, found.schemas[c.schema_id].name if c.schema_id in found.schemas
-                         else "") for c in found.channels.values()), file)
+        _check_project(
+            (
+                (c.topic, found.schemas[c.schema_id].name if c.schema_id in found.schemas else "")
+                for c in found.channels.values()
+            ),
+            file,
+        )
         plans.append((file, found))
     repairs = []
     for file, found in plans:
@@ -790,8 +928,9 @@ def repair_bag(path: str | os.PathLike) -> RepairReport:
         backup = _backup_path(file)
         os.replace(file, backup)
         os.replace(tmp, file)
-        repairs.append(FileRepair(file, backup, found.chunks, written,
-                                  backup.stat().st_size - found.good_end))
+        repairs.append(
+            FileRepair(file, backup, found.chunks, written, backup.stat().st_size - found.good_end)
+        )
     infos: dict[str, TopicInfo] = {}
     stats = []
     for file in files:
@@ -802,8 +941,7 @@ def repair_bag(path: str | os.PathLike) -> RepairReport:
             else:
                 infos[name] = info
         s = summary.statistics
-        stats.append(_FileStats(file.name, s.message_count, s.message_start_time,
-                                s.message_end_time))
+        stats.append(_FileStats(file.name, s.message_count, s.message_start_time, s.message_end_time))
     counts = {name: info.message_count for name, info in infos.items()}
     if not target.is_dir():
         return RepairReport(target, repairs, None, False, None, counts)

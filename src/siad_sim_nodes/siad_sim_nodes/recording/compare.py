@@ -51,8 +51,13 @@ class Event:
     text: str  # detail / reason (not compared)
 
     def as_dict(self) -> dict:
-        return {"stream": self.stream, "kind": self.kind, "step": self.step,
-                "sim_time_s": _json_float(self.sim_time), "text": self.text}
+        return {
+            "stream": self.stream,
+            "kind": self.kind,
+            "step": self.step,
+            "sim_time_s": _json_float(self.sim_time),
+            "text": self.text,
+        }
 
     def __str__(self) -> str:
         return f"{self.kind} step {self.step} t={self.sim_time:.9f} s"
@@ -69,8 +74,13 @@ class EventDifference:
     b: Event | None
 
     def as_dict(self) -> dict:
-        return {"stream": self.stream, "index": self.index, "what": self.what,
-                "a": self.a.as_dict() if self.a else None, "b": self.b.as_dict() if self.b else None}
+        return {
+            "stream": self.stream,
+            "index": self.index,
+            "what": self.what,
+            "a": self.a.as_dict() if self.a else None,
+            "b": self.b.as_dict() if self.b else None,
+        }
 
 
 @dataclass
@@ -94,41 +104,61 @@ class Comparison:
 
     @property
     def equal(self) -> bool:
-        return (self.event_difference_count == 0 and self.alpha_only_a == 0
-                and self.alpha_only_b == 0 and self.alpha_max_abs_diff_rad <= ALPHA_TOLERANCE_RAD)
+        return (
+            self.event_difference_count == 0
+            and self.alpha_only_a == 0
+            and self.alpha_only_b == 0
+            and self.alpha_max_abs_diff_rad <= ALPHA_TOLERANCE_RAD
+        )
 
     def as_dict(self) -> dict:
         return {
-            "run_a": self.run_a, "run_b": self.run_b, "equal": self.equal,
+            "run_a": self.run_a,
+            "run_b": self.run_b,
+            "equal": self.equal,
             "tolerance": {"alpha_rad": ALPHA_TOLERANCE_RAD, "event_time_s": EVENT_TIME_TOLERANCE_S},
-            "events": {"count_a": self.events_a, "count_b": self.events_b,
-                       "difference_count": self.event_difference_count,
-                       "differences": [d.as_dict() for d in self.event_differences]},
-            "alpha": {"samples_a": self.alpha_samples_a, "samples_b": self.alpha_samples_b,
-                      "common": self.alpha_common, "only_a": self.alpha_only_a,
-                      "only_b": self.alpha_only_b,
-                      "max_abs_diff_rad": _json_float(self.alpha_max_abs_diff_rad),
-                      "at_step": self.alpha_max_at_step,
-                      "at_sim_time_s": self.alpha_max_at_sim_time_s},
+            "events": {
+                "count_a": self.events_a,
+                "count_b": self.events_b,
+                "difference_count": self.event_difference_count,
+                "differences": [d.as_dict() for d in self.event_differences],
+            },
+            "alpha": {
+                "samples_a": self.alpha_samples_a,
+                "samples_b": self.alpha_samples_b,
+                "common": self.alpha_common,
+                "only_a": self.alpha_only_a,
+                "only_b": self.alpha_only_b,
+                "max_abs_diff_rad": _json_float(self.alpha_max_abs_diff_rad),
+                "at_step": self.alpha_max_at_step,
+                "at_sim_time_s": self.alpha_max_at_sim_time_s,
+            },
         }
 
     def lines(self) -> list[str]:
-        out = [f"siad-sim compare: {self.run_a} vs {self.run_b}",
-               f"  events: {self.events_a} vs {self.events_b}, {self.event_difference_count} differ"]
+        out = [
+            f"siad-sim compare: {self.run_a} vs {self.run_b}",
+            f"  events: {self.events_a} vs {self.events_b}, {self.event_difference_count} differ",
+        ]
         for diff in self.event_differences:
-            out.append(f"    {diff.stream} #{diff.index}: {diff.what}: "
-                       f"A {diff.a or 'none'} | B {diff.b or 'none'}")
+            out.append(
+                f"    {diff.stream} #{diff.index}: {diff.what}: A {diff.a or 'none'} | B {diff.b or 'none'}"
+            )
         if self.event_difference_count > len(self.event_differences):
             out.append(f"    ... {self.event_difference_count - len(self.event_differences)} more")
         where = ""
         if self.alpha_max_at_step is not None:
             where = f" at step {self.alpha_max_at_step} (t = {self.alpha_max_at_sim_time_s:.6f} s)"
-        out.append(f"  alpha: {self.alpha_samples_a} vs {self.alpha_samples_b} samples, "
-                   f"{self.alpha_only_a} only in A, {self.alpha_only_b} only in B, "
-                   f"max |alpha_a - alpha_b| = {self.alpha_max_abs_diff_rad:.3g} rad{where}")
+        out.append(
+            f"  alpha: {self.alpha_samples_a} vs {self.alpha_samples_b} samples, "
+            f"{self.alpha_only_a} only in A, {self.alpha_only_b} only in B, "
+            f"max |alpha_a - alpha_b| = {self.alpha_max_abs_diff_rad:.3g} rad{where}"
+        )
         verdict = "equal" if self.equal else "DIFFERENT"
-        out.append(f"  {verdict} within tolerance (alpha {ALPHA_TOLERANCE_RAD:g} rad, "
-                   f"event time {EVENT_TIME_TOLERANCE_S:g} s)")
+        out.append(
+            f"  {verdict} within tolerance (alpha {ALPHA_TOLERANCE_RAD:g} rad, "
+            f"event time {EVENT_TIME_TOLERANCE_S:g} s)"
+        )
         return out
 
 
@@ -153,8 +183,15 @@ def _events(reader: BagReader) -> dict[str, list[Event]]:
             code, text = decoded.event, decoded.detail
         else:
             code, text = decoded.command, decoded.reason
-        out[message.topic].append(Event(message.topic, names[message.topic].get(code, str(code)),
-                                        int(decoded.step), float(decoded.sim_time), text))
+        out[message.topic].append(
+            Event(
+                message.topic,
+                names[message.topic].get(code, str(code)),
+                int(decoded.step),
+                float(decoded.sim_time),
+                text,
+            )
+        )
     return out
 
 
@@ -183,8 +220,12 @@ def compare_runs(run_a: str, run_b: str) -> Comparison:
     """Compare two runs (paths); raises BagError if either is not a readable recording."""
     reader_a, reader_b = open_bag(run_a), open_bag(run_b)
     events_a, events_b = _events(reader_a), _events(reader_b)
-    result = Comparison(str(reader_a.path), str(reader_b.path),
-                        sum(map(len, events_a.values())), sum(map(len, events_b.values())))
+    result = Comparison(
+        str(reader_a.path),
+        str(reader_b.path),
+        sum(map(len, events_a.values())),
+        sum(map(len, events_b.values())),
+    )
     for stream in events_a:
         list_a, list_b = events_a[stream], events_b[stream]
         for index in range(max(len(list_a), len(list_b))):

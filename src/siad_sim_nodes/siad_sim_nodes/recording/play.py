@@ -57,8 +57,10 @@ def choose_topics(reader: BagReader, requested: list[str] | None) -> list[str]:
         return [t for t in recorded if t not in DEFAULT_EXCLUDED]
     unknown = [t for t in requested if t not in recorded]
     if unknown:
-        raise ValueError(f"{', '.join(unknown)} not recorded in {reader.path}; accepted is a "
-                         f"comma-separated list of {', '.join(recorded) or '(no topic has messages)'}")
+        raise ValueError(
+            f"{', '.join(unknown)} not recorded in {reader.path}; accepted is a "
+            f"comma-separated list of {', '.join(recorded) or '(no topic has messages)'}"
+        )
     return [t for t in dict.fromkeys(requested) if t != topics.CLOCK]
 
 
@@ -71,13 +73,14 @@ def check_definitions(reader: BagReader, chosen: list[str]) -> None:
             continue
         installed = type_description_hash(info.type)
         if info.type_description_hash != installed:
-            raise BagError(f"{reader.path}: {topic} was recorded with another definition of "
-                           f"{info.type} ({info.type_description_hash}, installed {installed}); "
-                           "accepted is a recording made with the installed messages")
+            raise BagError(
+                f"{reader.path}: {topic} was recorded with another definition of "
+                f"{info.type} ({info.type_description_hash}, installed {installed}); "
+                "accepted is a recording made with the installed messages"
+            )
 
 
-def play(reader: BagReader, chosen: list[str], rate: float, wait_s: float,
-         progress=None) -> PlayReport:
+def play(reader: BagReader, chosen: list[str], rate: float, wait_s: float, progress=None) -> PlayReport:
     """Publish CHOSEN topics of READER at RATE x real time (0: as fast as possible).
 
     Waits up to WAIT_S wall seconds for every publisher (and /clock) to match a subscriber
@@ -97,12 +100,10 @@ def play(reader: BagReader, chosen: list[str], rate: float, wait_s: float,
     try:
         node = rclpy.create_node("siad_play", context=context)
         clock_pub = node.create_publisher(Clock, topics.CLOCK, qos_for(topics.CLOCK))
-        pubs = {t: node.create_publisher(message_class(reader.topics[t].type), t, qos_for(t))
-                for t in chosen}
+        pubs = {t: node.create_publisher(message_class(reader.topics[t].type), t, qos_for(t)) for t in chosen}
         everyone = {**pubs, topics.CLOCK: clock_pub}
         deadline = time.monotonic() + wait_s
-        while time.monotonic() < deadline and any(
-                p.get_subscription_count() == 0 for p in everyone.values()):
+        while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in everyone.values()):
             time.sleep(POLL_S)
         report.unmatched = sorted(t for t, p in everyone.items() if p.get_subscription_count() == 0)
         ack = Duration(seconds=ACK_TIMEOUT_S)
@@ -134,8 +135,9 @@ def play(reader: BagReader, chosen: list[str], rate: float, wait_s: float,
             done += 1
             if progress is not None:
                 progress(done, total)
-        report.unacknowledged = sorted(t for t, p in everyone.items()
-                                       if p.get_subscription_count() and not p.wait_for_all_acked(ack))
+        report.unacknowledged = sorted(
+            t for t, p in everyone.items() if p.get_subscription_count() and not p.wait_for_all_acked(ack)
+        )
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)

@@ -12,11 +12,14 @@ __all__ = ["BagError", "ReplayResult", "default_blueprint", "open_bag", "replay_
 def __getattr__(name):  # lazy: `import siad_sim_nodes.visualization` stays cheap
     if name in ("replay_bag", "ReplayResult"):
         from . import replay
+
         return getattr(replay, name)
     if name in ("BagError", "open_bag"):
         from . import bagreader
+
         return getattr(bagreader, name)
     if name == "default_blueprint":
         from .blueprint import default_blueprint
+
         return default_blueprint
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

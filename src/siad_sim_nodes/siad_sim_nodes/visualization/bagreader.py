@@ -19,8 +19,8 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..interface import topics as T
 from ..errors import ConfigurationError
+from ..interface import topics as T
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 ACCEPTED = "accepted is a rosbag2 folder (metadata.yaml + .mcap) or an .mcap file written by siad-sim"
@@ -87,8 +87,10 @@ def open_bag(path, *, required: dict[str, str] | None = None, known: dict[str, s
         for channel in _read_channels(file):
             seen = channels.get(channel.topic)
             if seen is not None and seen.msgtype != channel.msgtype:
-                raise BagError(f"{path}: topic {channel.topic} has two types, {seen.msgtype} and "
-                               f"{channel.msgtype}; {ACCEPTED}")
+                raise BagError(
+                    f"{path}: topic {channel.topic} has two types, {seen.msgtype} and "
+                    f"{channel.msgtype}; {ACCEPTED}"
+                )
             if seen is not None and seen.count is not None and channel.count is not None:
                 channel.count += seen.count
             channels[channel.topic] = channel
@@ -97,16 +99,20 @@ def open_bag(path, *, required: dict[str, str] | None = None, known: dict[str, s
         channel = channels.get(topic)
         if channel is None:
             listed = ", ".join(sorted(channels)) or "none"
-            raise BagError(f"{path}: not a siad-sim recording: no {topic} of type {msgtype} "
-                           f"(its topics: {listed})")
+            raise BagError(
+                f"{path}: not a siad-sim recording: no {topic} of type {msgtype} (its topics: {listed})"
+            )
         if channel.msgtype != msgtype:
-            raise BagError(f"{path}: not a siad-sim recording: {topic} has type {channel.msgtype}, "
-                           f"expected {msgtype}")
+            raise BagError(
+                f"{path}: not a siad-sim recording: {topic} has type {channel.msgtype}, expected {msgtype}"
+            )
     for topic, channel in channels.items():
         expected = known.get(topic)
         if expected is not None and channel.msgtype != expected:
-            raise BagError(f"{path}: {topic} has type {channel.msgtype}, expected {expected} "
-                           f"(a recording of another project or version?)")
+            raise BagError(
+                f"{path}: {topic} has type {channel.msgtype}, expected {expected} "
+                f"(a recording of another project or version?)"
+            )
         if channel.encoding != "cdr":
             if topic in known:
                 raise BagError(f"{path}: {topic} is encoded as {channel.encoding!r}; accepted is cdr")
@@ -153,8 +159,10 @@ def _check_ends(file: Path) -> None:
     if head != MCAP_MAGIC:
         raise BagError(f"{file}: not an MCAP file (bad magic); {ACCEPTED}")
     if tail != MCAP_MAGIC or size < 2 * len(MCAP_MAGIC):
-        raise BagError(f"{file}: truncated MCAP ({size} bytes, no footer: the recording was not "
-                       "closed); accepted is a complete recording")
+        raise BagError(
+            f"{file}: truncated MCAP ({size} bytes, no footer: the recording was not "
+            "closed); accepted is a complete recording"
+        )
 
 
 def _read_channels(file: Path) -> list[Channel]:
@@ -183,7 +191,8 @@ def _read_channels(file: Path) -> list[Channel]:
 
 
 def _scan_channels(file: Path) -> list[Channel]:
-    from mcap.records import Channel as McapChannel, Message, Schema
+    from mcap.records import Channel as McapChannel
+    from mcap.records import Message, Schema
 
     schemas, channels, counts = {}, {}, {}
     with open(file, "rb") as handle:
@@ -204,10 +213,14 @@ def _records(handle):
 
 
 def _channel(channel, schema, count) -> Channel:
-    return Channel(topic=channel.topic, msgtype=schema.name if schema else "",
-                   encoding=channel.message_encoding,
-                   schema_encoding=schema.encoding if schema else "",
-                   schema=schema.data.decode("utf-8", "replace") if schema else "", count=count)
+    return Channel(
+        topic=channel.topic,
+        msgtype=schema.name if schema else "",
+        encoding=channel.message_encoding,
+        schema_encoding=schema.encoding if schema else "",
+        schema=schema.data.decode("utf-8", "replace") if schema else "",
+        count=count,
+    )
 
 
 def _reason(exc: BaseException) -> str:
@@ -236,11 +249,14 @@ def typestore_for(bag: Bag, topics):
                     if part.strip():
                         types.update(get_types_from_idl(part))
             else:
-                raise BagError(f"{bag.path}: {topic} has schema encoding {channel.schema_encoding!r}; "
-                               "accepted are ros2msg and ros2idl")
+                raise BagError(
+                    f"{bag.path}: {topic} has schema encoding {channel.schema_encoding!r}; "
+                    "accepted are ros2msg and ros2idl"
+                )
         except TypesysError as exc:
-            raise BagError(f"{bag.path}: the schema of {topic} ({channel.msgtype}) cannot be parsed "
-                           f"({_reason(exc)})") from None
+            raise BagError(
+                f"{bag.path}: the schema of {topic} ({channel.msgtype}) cannot be parsed ({_reason(exc)})"
+            ) from None
     try:
         store.register(types)
     except TypesysError as exc:
@@ -261,13 +277,16 @@ def iter_messages(bag: Bag, topics):
         try:
             with open(file, "rb") as handle:
                 reader = make_reader(handle)
-                return [(message.log_time, channel.topic, message.data)
-                        for _schema, channel, message in reader.iter_messages(topics=wanted,
-                                                                               log_time_order=False)]
+                return [
+                    (message.log_time, channel.topic, message.data)
+                    for _schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=False)
+                ]
         except BagError:
             raise
         except Exception as exc:
-            raise BagError(f"{file}: corrupt MCAP ({_reason(exc)}); accepted is a complete recording") from None
+            raise BagError(
+                f"{file}: corrupt MCAP ({_reason(exc)}); accepted is a complete recording"
+            ) from None
 
     merged = [item for file in bag.files for item in one_file(file)]
     merged.sort(key=lambda item: item[0])
@@ -275,6 +294,8 @@ def iter_messages(bag: Bag, topics):
         try:
             msg = decoders[topic](data)
         except Exception as exc:
-            raise BagError(f"{bag.path}: a {topic} message cannot be decoded as "
-                           f"{bag.channels[topic].msgtype} ({_reason(exc)})") from None
+            raise BagError(
+                f"{bag.path}: a {topic} message cannot be decoded as "
+                f"{bag.channels[topic].msgtype} ({_reason(exc)})"
+            ) from None
         yield topic, log_time, msg

@@ -16,9 +16,9 @@ from __future__ import annotations
 import time
 import uuid
 
+from ..errors import ConfigurationError
 from . import series as S
 from .blueprint import default_blueprint
-from ..errors import ConfigurationError
 from .replay import check_display, grpc_url, new_recording, spawn_viewer
 
 NO_VIEWER = ("", "none")
@@ -55,15 +55,25 @@ def viewer_sinks(rec, viewer: str, rrd: str | None = None) -> tuple[list, str]:
 class LiveRerunLogger:
     """Buffers messages and streams them to Rerun every `flush_period` seconds (wall clock)."""
 
-    def __init__(self, viewer: str = "spawn", *, rrd: str | None = None,
-                 alpha_limit_deg: float = S.DEFAULT_ALPHA_LIMIT_DEG, recording_id: str | None = None,
-                 recording_name: str | None = None, flush_period: float = 0.2, blueprint=None):
+    def __init__(
+        self,
+        viewer: str = "spawn",
+        *,
+        rrd: str | None = None,
+        alpha_limit_deg: float = S.DEFAULT_ALPHA_LIMIT_DEG,
+        recording_id: str | None = None,
+        recording_name: str | None = None,
+        flush_period: float = 0.2,
+        blueprint=None,
+    ):
         import rerun as rr
 
         self.recording_id = recording_id or str(uuid.uuid4())
         self.rec = new_recording(self.recording_id)
         sinks, self.destination = viewer_sinks(self.rec, viewer, rrd)
-        self.rec.set_sinks(*sinks, default_blueprint=blueprint if blueprint is not None else default_blueprint())
+        self.rec.set_sinks(
+            *sinks, default_blueprint=blueprint if blueprint is not None else default_blueprint()
+        )
         if recording_name:
             rr.send_recording_name(recording_name, recording=self.rec)
         S.RunLogger.log_styles(self.rec)

@@ -49,6 +49,7 @@ class ReplayResult:
     @property
     def alpha_samples(self) -> int:
         from ..interface import topics as T
+
         return self.counts.get(T.PITCH, 0)
 
 
@@ -57,14 +58,17 @@ def grpc_url(address: str) -> str:
     text = str(address).strip()
     if text.startswith(("rerun://", "rerun+http://", "rerun+https://")):
         if not text.rstrip("/").endswith("/proxy"):
-            raise ConfigurationError(f"{address!r}: a Rerun URL must end in /proxy, "
-                                     "e.g. rerun+http://127.0.0.1:9876/proxy")
+            raise ConfigurationError(
+                f"{address!r}: a Rerun URL must end in /proxy, e.g. rerun+http://127.0.0.1:9876/proxy"
+            )
         return text
     host, _, port = text.rpartition(":")
     host = host or LOCALHOST
     if not port.isdigit() or not 0 < int(port) < 65536 or (host and any(c in host for c in "/ ")):
-        raise ConfigurationError(f"{address!r} is not a viewer address; accepted is PORT, HOST:PORT or "
-                                 "rerun+http://HOST:PORT/proxy")
+        raise ConfigurationError(
+            f"{address!r} is not a viewer address; accepted is PORT, HOST:PORT or "
+            "rerun+http://HOST:PORT/proxy"
+        )
     return f"rerun+http://{host}:{int(port)}/proxy"
 
 
@@ -100,8 +104,10 @@ def log_bag(bag: Bag, rec, *, alpha_limit_deg: float = S.DEFAULT_ALPHA_LIMIT_DEG
         try:
             logger.add(topic, msg)
         except (AttributeError, TypeError, ValueError) as exc:
-            raise BagError(f"{bag.path}: a {topic} message does not have the fields siad-sim expects "
-                           f"({exc}); a recording of another version?") from None
+            raise BagError(
+                f"{bag.path}: a {topic} message does not have the fields siad-sim expects "
+                f"({exc}); a recording of another version?"
+            ) from None
     logger.flush(rec, final=True)
     return {topic: n for topic, n in logger.counts.items() if topic in S.RunLogger.topics}
 
@@ -116,9 +122,19 @@ def new_recording(recording_id: str, application_id: str = S.APPLICATION_ID):
     return rec
 
 
-def replay_bag(bag_path, rrd_path=None, spawn: bool = False, connect: str | None = None, web: bool = False,
-               *, web_port: int = DEFAULT_WEB_PORT, grpc_port: int = DEFAULT_GRPC_PORT,
-               alpha_limit_deg: float | None = None, on_serving=None, blueprint=None) -> ReplayResult:
+def replay_bag(
+    bag_path,
+    rrd_path=None,
+    spawn: bool = False,
+    connect: str | None = None,
+    web: bool = False,
+    *,
+    web_port: int = DEFAULT_WEB_PORT,
+    grpc_port: int = DEFAULT_GRPC_PORT,
+    alpha_limit_deg: float | None = None,
+    on_serving=None,
+    blueprint=None,
+) -> ReplayResult:
     """Turn the recording at `bag_path` into a Rerun recording.
 
     rrd_path: write it to this .rrd file (with the default blueprint).
@@ -176,7 +192,9 @@ def replay_bag(bag_path, rrd_path=None, spawn: bool = False, connect: str | None
                 except KeyboardInterrupt:
                     status = None
             if status is not None:
-                raise SiadSimError(f"the rerun web viewer server stopped (exit status {status}): {server.tail()}")
+                raise SiadSimError(
+                    f"the rerun web viewer server stopped (exit status {status}): {server.tail()}"
+                )
         return result
     finally:
         if server is not None:
@@ -186,9 +204,11 @@ def replay_bag(bag_path, rrd_path=None, spawn: bool = False, connect: str | None
 def check_display() -> None:
     """The native viewer needs a display: say so in one line instead of a viewer crash."""
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise ConfigurationError("--spawn: no display (DISPLAY and WAYLAND_DISPLAY are unset), so the native "
-                                 "Rerun viewer cannot open here; accepted here are --web (browser) or "
-                                 "--connect ADDR")
+        raise ConfigurationError(
+            "--spawn: no display (DISPLAY and WAYLAND_DISPLAY are unset), so the native "
+            "Rerun viewer cannot open here; accepted here are --web (browser) or "
+            "--connect ADDR"
+        )
 
 
 def spawn_viewer(rec) -> str:
@@ -196,8 +216,9 @@ def spawn_viewer(rec) -> str:
     import rerun as rr
 
     port = _free_port()
-    rr.spawn(port=port, connect=False, recording=rec, hide_welcome_screen=True,
-             executable_path=rerun_executable())
+    rr.spawn(
+        port=port, connect=False, recording=rec, hide_welcome_screen=True, executable_path=rerun_executable()
+    )
     return f"rerun+http://{LOCALHOST}:{port}/proxy"
 
 
@@ -219,6 +240,7 @@ def _sigterm_as_interrupt():
 
 
 # --- web viewer ----------------------------------------------------------------------------------
+
 
 def rerun_executable() -> str:
     """The `rerun` CLI binary of the installed rerun-sdk (same version as the SDK)."""
@@ -247,8 +269,14 @@ class WebViewerServer:
     busy at 100 % for as long as it serves (measured here), the proxy idles at 0 %.
     """
 
-    def __init__(self, *, web_port: int = DEFAULT_WEB_PORT, grpc_port: int = DEFAULT_GRPC_PORT,
-                 startup_timeout: float = 60.0, server_memory_limit: str = "2GiB"):
+    def __init__(
+        self,
+        *,
+        web_port: int = DEFAULT_WEB_PORT,
+        grpc_port: int = DEFAULT_GRPC_PORT,
+        startup_timeout: float = 60.0,
+        server_memory_limit: str = "2GiB",
+    ):
         self.web_port, self.grpc_port = int(web_port), int(grpc_port)
         self.url = web_viewer_url(self.web_port, self.grpc_port)
         self.grpc_url = f"rerun+http://{LOCALHOST}:{self.grpc_port}/proxy"
@@ -257,26 +285,40 @@ class WebViewerServer:
         self.process: subprocess.Popen | None = None
         self._log = None
 
-    def start(self) -> "WebViewerServer":
+    def start(self) -> WebViewerServer:
         _check_port_free(self.web_port, "--web-port")
         _check_port_free(self.grpc_port, "--grpc-port")
         self._log = tempfile.TemporaryFile(mode="w+")
-        cmd = [rerun_executable(), "--serve-web", "--bind", LOCALHOST,
-               "--web-viewer-port", str(self.web_port), "--port", str(self.grpc_port),
-               "--server-memory-limit", self.server_memory_limit, "--hide-welcome-screen"]
-        self.process = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT,
-                                        start_new_session=True)
+        cmd = [
+            rerun_executable(),
+            "--serve-web",
+            "--bind",
+            LOCALHOST,
+            "--web-viewer-port",
+            str(self.web_port),
+            "--port",
+            str(self.grpc_port),
+            "--server-memory-limit",
+            self.server_memory_limit,
+            "--hide-welcome-screen",
+        ]
+        self.process = subprocess.Popen(
+            cmd, stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True
+        )
         deadline = time.monotonic() + self.startup_timeout
         while time.monotonic() < deadline:
             if self.process.poll() is not None:
-                raise SiadSimError(f"the rerun web viewer server exited with status {self.process.returncode}: "
-                                   f"{self.tail()}")
+                raise SiadSimError(
+                    f"the rerun web viewer server exited with status {self.process.returncode}: {self.tail()}"
+                )
             if _port_open(self.web_port) and _port_open(self.grpc_port):
                 return self
             time.sleep(0.1)
         self.stop()
-        raise SiadSimError(f"the rerun web viewer server did not listen on {LOCALHOST}:{self.web_port} and "
-                           f":{self.grpc_port} within {self.startup_timeout:g} s")
+        raise SiadSimError(
+            f"the rerun web viewer server did not listen on {LOCALHOST}:{self.web_port} and "
+            f":{self.grpc_port} within {self.startup_timeout:g} s"
+        )
 
     def tail(self) -> str:
         """The server's last line of output (for error messages)."""
@@ -323,7 +365,9 @@ def _check_port_free(port: int, option: str) -> None:
         try:
             sock.bind((LOCALHOST, int(port)))
         except OSError:
-            raise ConfigurationError(f"{option} {port}: {LOCALHOST}:{port} is in use; accepted is a free port")
+            raise ConfigurationError(
+                f"{option} {port}: {LOCALHOST}:{port} is in use; accepted is a free port"
+            ) from None
 
 
 def _free_port() -> int:
@@ -340,4 +384,6 @@ def _check_writable(path: Path) -> None:
         with open(path, "ab"):
             pass
     except OSError as exc:
-        raise ConfigurationError(f"--rrd {path}: cannot write ({exc.strerror}); accepted is a writable file path")
+        raise ConfigurationError(
+            f"--rrd {path}: cannot write ({exc.strerror}); accepted is a writable file path"
+        ) from None

@@ -79,7 +79,10 @@ MARKERS = {
     "alpha_limit_exceeded": ("alpha limit exceeded", "Cross", (214, 39, 40)),
 }
 
-DEPLOY_COMMANDS = {1: ("SIAD_DEPLOY", "siad_deploy_command"), 2: ("PARACHUTE_DEPLOY", "parachute_deploy_command")}
+DEPLOY_COMMANDS = {
+    1: ("SIAD_DEPLOY", "siad_deploy_command"),
+    2: ("PARACHUTE_DEPLOY", "parachute_deploy_command"),
+}
 VEHICLE_EVENTS = {
     1: ("SIAD_INFLATION_START", None),
     2: ("SIAD_INFLATED", "siad_inflated"),
@@ -89,14 +92,20 @@ VEHICLE_EVENTS = {
 }
 
 
-DEPLOY_STATES = {0: "CRUISE", 1: "SIAD_ARMED", 2: "SIAD_DEPLOYED", 3: "CHUTE_ARMED", 4: "CHUTE_DEPLOYED",
-                 5: "SAFE"}
+DEPLOY_STATES = {
+    0: "CRUISE",
+    1: "SIAD_ARMED",
+    2: "SIAD_DEPLOYED",
+    3: "CHUTE_ARMED",
+    4: "CHUTE_DEPLOYED",
+    5: "SAFE",
+}
 """DeployLogicStatus.STATE_* (used when a message type carries no such constants)."""
 
 
 def state_names(msg) -> dict:
     """value -> name of the STATE_* constants of a message (rosbags or rclpy), else DEPLOY_STATES."""
-    names = {getattr(msg, n): n[len("STATE_"):] for n in dir(type(msg)) if n.startswith("STATE_")}
+    names = {getattr(msg, n): n[len("STATE_") :] for n in dir(type(msg)) if n.startswith("STATE_")}
     return names or dict(DEPLOY_STATES)
 
 
@@ -133,13 +142,16 @@ class RunLogger:
         self._deploy_fault = ""
         self._input_stale = False
         self._handlers = {
-            T.PITCH: self._pitch, T.AIR_DATA: self._air_data, T.TRAJECTORY: self._trajectory,
-            T.AERO: self._aero, T.DEPLOY_COMMAND: self._deploy_command,
-            T.VEHICLE_EVENTS: self._vehicle_event, T.DEPLOY_STATUS: self._deploy_status,
+            T.PITCH: self._pitch,
+            T.AIR_DATA: self._air_data,
+            T.TRAJECTORY: self._trajectory,
+            T.AERO: self._aero,
+            T.DEPLOY_COMMAND: self._deploy_command,
+            T.VEHICLE_EVENTS: self._vehicle_event,
+            T.DEPLOY_STATUS: self._deploy_status,
         }
 
-    topics = (T.PITCH, T.AIR_DATA, T.TRAJECTORY, T.AERO, T.DEPLOY_COMMAND, T.VEHICLE_EVENTS,
-              T.DEPLOY_STATUS)
+    topics = (T.PITCH, T.AIR_DATA, T.TRAJECTORY, T.AERO, T.DEPLOY_COMMAND, T.VEHICLE_EVENTS, T.DEPLOY_STATUS)
     """The topics this logger understands (others are ignored)."""
 
     # --- static styling ---------------------------------------------------------------------
@@ -151,12 +163,17 @@ class RunLogger:
 
         for entity, (name, color, width) in LINES.items():
             count = PAIRED.get(entity, 1)  # same name on every instance: one legend entry
-            rec.log(entity, rr.SeriesLines(names=[name] * count, colors=[color] * count, widths=[width] * count),
-                    static=True)
+            rec.log(
+                entity,
+                rr.SeriesLines(names=[name] * count, colors=[color] * count, widths=[width] * count),
+                static=True,
+            )
         for kind, (name, marker, color) in MARKERS.items():
-            rec.log(f"{ALPHA_EVENTS}/{kind}",
-                    rr.SeriesPoints(names=name, markers=marker, colors=[color], marker_sizes=8.0),
-                    static=True)
+            rec.log(
+                f"{ALPHA_EVENTS}/{kind}",
+                rr.SeriesPoints(names=name, markers=marker, colors=[color], marker_sizes=8.0),
+                static=True,
+            )
 
     # --- input --------------------------------------------------------------------------------
 
@@ -211,9 +228,11 @@ class RunLogger:
     def _deploy_command(self, msg) -> None:
         t = _event_time_ns(msg)
         name, kind = DEPLOY_COMMANDS.get(int(msg.command), (f"command {int(msg.command)}", None))
-        text = (f"{name} commanded: {msg.reason} "
-                f"(sensed Mach {msg.sensed_mach:.3f}, sensed alpha {math.degrees(msg.sensed_alpha):.2f} deg, "
-                f"state {self._state(msg.state)})")
+        text = (
+            f"{name} commanded: {msg.reason} "
+            f"(sensed Mach {msg.sensed_mach:.3f}, sensed alpha {math.degrees(msg.sensed_alpha):.2f} deg, "
+            f"state {self._state(msg.state)})"
+        )
         self._text(t, text, "WARN" if kind is None else "INFO")
         if kind is not None:
             self._pending_markers.append((kind, t))
@@ -247,8 +266,9 @@ class RunLogger:
             self._deploy_fault = fault
         stale = bool(msg.input_stale)
         if stale != self._input_stale:
-            self._text(t, f"deploy logic input {'stale' if stale else 'fresh again'}",
-                       "WARN" if stale else "INFO")
+            self._text(
+                t, f"deploy logic input {'stale' if stale else 'fresh again'}", "WARN" if stale else "INFO"
+            )
             self._input_stale = stale
 
     def _state(self, value) -> str:
@@ -288,14 +308,18 @@ class RunLogger:
         self._series.clear()
         for kind, (times, values) in self._markers.items():
             if times:
-                rec.send_columns(f"{ALPHA_EVENTS}/{kind}", indexes=[_time_column(times)],
-                                 columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)))
+                rec.send_columns(
+                    f"{ALPHA_EVENTS}/{kind}",
+                    indexes=[_time_column(times)],
+                    columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)),
+                )
                 rows += len(times)
         self._markers.clear()
         times, texts, levels = self._log
         if times:
-            rec.send_columns(EVENT_LOG, indexes=[_time_column(times)],
-                             columns=rr.TextLog.columns(text=texts, level=levels))
+            rec.send_columns(
+                EVENT_LOG, indexes=[_time_column(times)], columns=rr.TextLog.columns(text=texts, level=levels)
+            )
             rows += len(times)
         self._log = ([], [], [])
         return rows
@@ -313,8 +337,13 @@ class RunLogger:
                 keep.append((kind, t))
                 continue
             if self._alpha_t:
-                y = float(np.interp(t, np.asarray(self._alpha_t, dtype=np.float64),
-                                    np.asarray(self._alpha_v, dtype=np.float64)))
+                y = float(
+                    np.interp(
+                        t,
+                        np.asarray(self._alpha_t, dtype=np.float64),
+                        np.asarray(self._alpha_v, dtype=np.float64),
+                    )
+                )
             else:
                 y = 0.0
             times, values = self._markers.setdefault(kind, ([], []))
