@@ -36,6 +36,7 @@ from ..core import CaseConfig, DampingParameterization, EndConditions, InitialSt
 from ..core.sensors import CHANNELS, ChannelConfig, FaultWindow, SensorConfig
 from ..errors import ConfigurationError
 from ..flight_software import POLICIES, DeployLogicParameters
+from ..yamlio import load_yaml_file
 
 TOP_LEVEL = (
     "seed",
@@ -118,19 +119,8 @@ def text(value, key: str, choices=None) -> str:
 
 
 def read_yaml(path: Path, what: str):
-    import yaml
-
-    try:
-        with open(path) as handle:
-            return yaml.safe_load(handle)
-    except FileNotFoundError:
-        raise ConfigurationError(f"{what} {path}: no such file") from None
-    except OSError as exc:
-        raise ConfigurationError(f"{what} {path}: cannot read ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        at = f" at line {line + 1}" if line is not None else ""
-        raise ConfigurationError(f"{what} {path}: not valid YAML{at}; accepted is a YAML mapping") from None
+    """The YAML document at PATH, read within bounds (yamlio); errors name WHAT and PATH."""
+    return load_yaml_file(path, what)
 
 
 def section_or_file(value, key: str, base: Path):
