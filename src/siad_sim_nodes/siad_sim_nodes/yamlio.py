@@ -75,9 +75,7 @@ def load_yaml_text(
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
         raise ConfigurationError(f"{where}: UTF-16 text; accepted is a UTF-8 YAML text file")
     if b"\x00" in data:
-        raise ConfigurationError(
-            f"{where}: binary data (NUL bytes); accepted is a UTF-8 YAML text file"
-        )
+        raise ConfigurationError(f"{where}: binary data (NUL bytes); accepted is a UTF-8 YAML text file")
     try:
         decoded = data.decode("utf-8")
     except UnicodeDecodeError as exc:
