@@ -31,5 +31,5 @@ lint: setup
 	cd $(PKG) && ../../.venv/bin/mypy --config-file pyproject.toml $(addprefix -p ,$(MYPY_PACKAGES))
 
 format: setup
-	$(RUFF) check --fix $(RUFF_CONFIG) $(LINT_PATHS)
+	$(RUFF) check --fix --exit-zero --quiet $(RUFF_CONFIG) $(LINT_PATHS)
 	$(RUFF) format $(RUFF_CONFIG) $(LINT_PATHS)

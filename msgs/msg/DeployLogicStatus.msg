@@ -6,6 +6,7 @@ uint8 STATE_SIAD_DEPLOYED=2
 uint8 STATE_CHUTE_ARMED=3
 uint8 STATE_CHUTE_DEPLOYED=4
 uint8 STATE_SAFE=5
+uint8 STATE_OTHER=255  # a plug-in's own state (its name is in the run's stats and summary)
 
 builtin_interfaces/Time stamp  # sim time of this status
 uint64 step  # lockstep step index of this tick, 1

@@ -4,6 +4,8 @@ uint8 SIAD_INFLATED=2
 uint8 PARACHUTE_DEPLOYED=3
 uint8 RUN_END=4
 uint8 ALPHA_LIMIT_EXCEEDED=5
+uint8 MODEL_RANGE_EXCEEDED=6  # |alpha| left the range of a table or of the linear model (detail says which)
+uint8 OUTSIDE_MODEL=7  # from here on the pitch model does not apply (after the parachute command): alpha is NaN
 
 builtin_interfaces/Time stamp  # sim time of the event
 uint64 step  # lockstep step index during which it happened, 1

@@ -368,35 +368,39 @@ def test_a_registered_graph_runner_gets_run_specs_and_is_judged_identically(tmp_
 
 @pytest.mark.integration
 def test_an_observation_rebuilt_from_recorded_records_equals_the_engines():
-    """What a graph runner records (commands, history and faults of the deploy-logic node, truth
-    per step) rebuilds the in-process engine's observation exactly."""
+    """What a graph runner records (commands, history and faults of the deploy-logic node's
+    plug-in host, truth per step) rebuilds the in-process engine's observation exactly."""
+    from siad_sim_nodes.campaign.engine import plugin_host
     from siad_sim_nodes.core.sensors import AirDataSensor
     from siad_sim_nodes.core.stepper import StepSimulation
-    from siad_sim_nodes.flight_software import CommandType, DeployStateMachine
 
     spec = load_scenario(SCENARIOS / "fault_dropout.yaml").nominal()
-    sim, sensor, logic = (
-        StepSimulation(spec.case),
-        AirDataSensor(spec.sensors),
-        DeployStateMachine(spec.deploy),
-    )
+    sim, sensor, host = StepSimulation(spec.case), AirDataSensor(spec.sensors), plugin_host(spec)
     truths, end = {}, None
     truth = sim.truth
     while end is None:
         truths[truth.step] = (truth.mach, truth.alpha, truth.alpha_envelope)
-        for command in logic.step(
-            truth.step, truth.time, sensor.sample(truth.step, truth.time, truth.mach, truth.alpha)
-        ):
-            if command.command == CommandType.SIAD_DEPLOY:
+        sample = sensor.sample(truth.step, truth.time, truth.mach, truth.alpha)
+        if sample is not None:
+            host.deliver(
+                sample.step,
+                sample.mach,
+                sample.mach_valid,
+                sample.alpha_deg,
+                sample.alpha_valid,
+                sample.sample_time,
+            )
+        for command in host.tick(truth.step) if host.is_tick(truth.step) else []:
+            if command.command == "SIAD_DEPLOY":
                 sim.command_siad()
             else:
                 end = "parachute"
         if end is None:
             truth = sim.advance()
     rebuilt = observation_from_records(
-        [c.as_dict() for c in logic.commands],
-        [t.__dict__ for t in logic.history],
-        logic.faults,
+        [c.as_dict() for c in host.issued],
+        [{"step": s, "time": t, "state": state} for s, t, state in host.history()],
+        host.faults(),
         truths.__getitem__,
         end,
         truth.step,

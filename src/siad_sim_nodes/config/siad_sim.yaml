@@ -5,6 +5,8 @@
 siad_clock:
   ros__parameters:
     rate_hz: 100.0
+    ack_timeout_s: 2.0
+    start_timeout_s: 60.0
     expected_subscribers:
     - /clock=3
     - /trajectory/state=4
@@ -21,33 +23,18 @@ siad_clock:
     - siad_attitude
     - siad_sensors
     - siad_deploy_logic
-    ack_timeout_s: 2.0
 siad_trajectory:
   ros__parameters:
-    rate_hz: 100.0
-    expected_subscribers:
-    - /clock=3
-    - /trajectory/state=4
-    - /aero/coefficients=4
-    - /attitude/pitch=4
-    - /sensors/air_data=3
-    - /deploy/command=2
-    - /deploy/status=3
-    - /vehicle/events=2
-    - /lockstep/ack=2
     initial_mach: 6.0
     initial_altitude: 13500.0
     initial_flight_path_angle_deg: 0.0
+    atmosphere: glenn
+    density_scale: 1.0
+    rate_hz: 100.0
     mach_floor: 0.8
     min_altitude: 0.0
     max_time: 600.0
     parachute_margin_s: 1.0
-    atmosphere: glenn
-    density_scale: 1.0
-    atmosphere_table: ''
-siad_aero:
-  ros__parameters:
-    rate_hz: 100.0
     expected_subscribers:
     - /clock=3
     - /trajectory/state=4
@@ -58,33 +45,33 @@ siad_aero:
     - /deploy/status=3
     - /vehicle/events=2
     - /lockstep/ack=2
+siad_aero:
+  ros__parameters:
     siad: isotensoid
-    cmq_max_enabled: false
-    cmq_max: 2.7
+    inflation_duration_s: 1.0
     cmq_scale: 1.0
     cmq_delta_mach: 0.0
     cmq_delta_alpha_deg: 0.0
-    inflation_duration: 1.0
     initial_alpha_deg: 2.0
+    rate_hz: 100.0
+    expected_subscribers:
+    - /clock=3
+    - /trajectory/state=4
+    - /aero/coefficients=4
+    - /attitude/pitch=4
+    - /sensors/air_data=3
+    - /deploy/command=2
+    - /deploy/status=3
+    - /vehicle/events=2
+    - /lockstep/ack=2
 siad_attitude:
   ros__parameters:
-    rate_hz: 100.0
-    expected_subscribers:
-    - /clock=3
-    - /trajectory/state=4
-    - /aero/coefficients=4
-    - /attitude/pitch=4
-    - /sensors/air_data=3
-    - /deploy/command=2
-    - /deploy/status=3
-    - /vehicle/events=2
-    - /lockstep/ack=2
     initial_alpha_deg: 2.0
     initial_alpha_dot_deg: 0.0
-    alpha_limit_deg: 10.0
-siad_sensors:
-  ros__parameters:
     rate_hz: 100.0
+    alpha_limit_deg: 10.0
+    rtol: 1.0e-06
+    atol: 1.0e-12
     expected_subscribers:
     - /clock=3
     - /trajectory/state=4
@@ -95,7 +82,10 @@ siad_sensors:
     - /deploy/status=3
     - /vehicle/events=2
     - /lockstep/ack=2
+siad_sensors:
+  ros__parameters:
     seed: 0
+    rate_hz: 100.0
     mach.rate_hz: 50.0
     mach.latency_s: 0.02
     mach.white_sigma: 0.0
@@ -112,19 +102,7 @@ siad_sensors:
     alpha.bias: 0.0
     alpha.scale_factor_error: 0.0
     alpha.quantization: 0.0
-    fault_kinds:
-    - ''
-    fault_channels:
-    - ''
-    fault_start_s:
-    - 0.0
-    fault_end_s:
-    - 0.0
-    fault_bias:
-    - 0.0
-siad_deploy_logic:
-  ros__parameters:
-    rate_hz: 100.0
+    faults: '[]'
     expected_subscribers:
     - /clock=3
     - /trajectory/state=4
@@ -135,9 +113,11 @@ siad_deploy_logic:
     - /deploy/status=3
     - /vehicle/events=2
     - /lockstep/ack=2
-    use_sim_time: true
-    policy: combined
+siad_deploy_logic:
+  ros__parameters:
+    rate_hz: 100.0
     logic_rate_hz: 20.0
+    policy: combined
     siad_arm_mach: 5.5
     siad_mach: 5.0
     siad_persistence: 3
@@ -155,6 +135,20 @@ siad_deploy_logic:
     mach_jump_samples: 5
     siad_backup_time_s: 7.2
     chute_backup_delay_s: 11.0
+    tick_timeout_s: 1.0
+    expected_subscribers:
+    - /clock=3
+    - /trajectory/state=4
+    - /aero/coefficients=4
+    - /attitude/pitch=4
+    - /sensors/air_data=3
+    - /deploy/command=2
+    - /deploy/status=3
+    - /vehicle/events=2
+    - /lockstep/ack=2
+    use_sim_time: true
+    plugin: builtin
+    plugin_params: '{}'
 siad_recorder:
   ros__parameters:
     flush_interval_s: 1.0

@@ -26,11 +26,13 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 
+from ..config import schema
 from ..config.scenario import RunSpec, Scenario
 from ..core.sensors import AirDataSensor
 from ..core.stepper import StepSimulation
-from ..errors import SiadSimError
-from ..flight_software import CommandType, DeployStateMachine
+from ..errors import ConfigurationError, SiadSimError
+from ..fsw.host import PluginHost
+from ..fsw.loader import make_plugin
 
 DEG = math.pi / 180.0
 
@@ -80,21 +82,54 @@ class RunObservation:
     engine: str = "in-process"
 
 
+def plugin_host(spec: RunSpec, tick_timeout_s: float | None = None) -> PluginHost:
+    """The host of the run's flight-software plug-in (the built-in logic by default).
+
+    The same PluginHost runs it in the deploy-logic node, so both engines issue the same
+    commands at the same steps. An external ROS node cannot run in-process."""
+    fsw = spec.fsw
+    if fsw.kind == "external":
+        raise ConfigurationError(
+            f"the in-process engine runs plug-ins, not {fsw.describe()}; accepted is --graph for an "
+            "external flight-software node"
+        )
+    params = asdict(spec.deploy) if fsw.kind == "builtin" else dict(fsw.params)
+    timeout = schema.param("run.fsw_tick_timeout_s").default if tick_timeout_s is None else tick_timeout_s
+    return PluginHost(
+        make_plugin(fsw.plugin, params),
+        spec.deploy.logic_period_steps,
+        spec.case.dt,
+        timeout,
+        name=fsw.plugin,
+        factory=lambda: make_plugin(fsw.plugin, params),
+    )
+
+
 def simulate(spec: RunSpec) -> RunObservation:
     """The default engine: one run in-process (see the module docstring)."""
     sim = StepSimulation(spec.case)
     sensor = AirDataSensor(spec.sensors)
-    logic = DeployStateMachine(spec.deploy)
+    host = plugin_host(spec)
     observation = RunObservation()
     end_reason = None
     try:
         truth = sim.truth
         while True:
             sample = sensor.sample(truth.step, truth.time, truth.mach, truth.alpha)
-            for command in logic.step(truth.step, truth.time, sample):
+            if sample is not None:
+                host.deliver(
+                    sample.step,
+                    sample.mach,
+                    sample.mach_valid,
+                    sample.alpha_deg,
+                    sample.alpha_valid,
+                    sample.sample_time,
+                )
+            issued = host.tick(truth.step) if host.is_tick(truth.step) else []
+            for command in issued:
                 observation.commands.append(
                     CommandRecord(
-                        command.name,
+                        command.command,
                         command.step,
                         command.sim_time,
                         command.reason,
@@ -107,7 +142,7 @@ def simulate(spec: RunSpec) -> RunObservation:
                         truth.alpha_envelope,
                     )
                 )
-                if command.command == CommandType.SIAD_DEPLOY:
+                if command.command == "SIAD_DEPLOY":
                     sim.command_siad()
                 else:
                     end_reason = "parachute"
@@ -119,8 +154,8 @@ def simulate(spec: RunSpec) -> RunObservation:
     except SiadSimError as exc:
         end_reason = f"error: {exc}"
     truth = sim.truth
-    observation.states = [(t.step, t.time, t.state) for t in logic.history]
-    observation.faults = list(logic.faults)
+    observation.states = host.history()
+    observation.faults = host.faults()
     observation.end_reason = end_reason
     observation.end_step, observation.end_time = truth.step, truth.time
     if sim.crossing_time is not None and sim.crossing_time <= truth.time + 1e-12:
@@ -151,7 +186,11 @@ def observation_from_records(
     for c in commands:
         c = c if isinstance(c, dict) else c.as_dict()
         mach, alpha, envelope = truth_at(int(c["step"]))
-        name = c["command"] if isinstance(c["command"], str) else CommandType(c["command"]).name
+        name = (
+            c["command"]
+            if isinstance(c["command"], str)
+            else ("SIAD_DEPLOY", "PARACHUTE_DEPLOY")[int(c["command"]) - 1]
+        )
         records.append(
             CommandRecord(
                 name,

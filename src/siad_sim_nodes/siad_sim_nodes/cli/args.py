@@ -102,36 +102,157 @@ def siad_list(text: str) -> list[str]:
     return [SIAD_CHOICES[n] for n in names]
 
 
+def schema_value(key: str):
+    """argparse type: TEXT as a value of the schema parameter KEY (config/schema.py), checked
+    exactly as a scenario value is; `null` (or `none`) for a nullable one."""
+    from ..config import schema
+    from ..errors import ConfigurationError
+
+    param = schema.param(key)
+
+    def parse(text: str):
+        value: object = text
+        if param.nullable and text.strip().lower() in ("null", "none"):
+            value = None
+        elif param.kind in ("float", "int"):
+            try:
+                value = int(text) if param.kind == "int" else float(text)
+            except ValueError:
+                value = text
+        try:
+            return param.check(value)
+        except ConfigurationError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not accepted; accepted is {param.accepted()}"
+            ) from None
+
+    return parse
+
+
+DAMPING_OPTIONS = {
+    # option dest: (schema key, metavar, help)
+    "cmq_max": ("damping.cmq_max", "X", "cap C_mq at X (Fig. 10); default: no cap"),
+    "cmq_scale": ("damping.scale", "L", "scale C_mq by lambda = L (Eq. 16, Fig. 11); default 1"),
+    "cmq_dmach": (
+        "damping.delta_mach",
+        "DM",
+        "shift the instability onset down by DM in Mach (Fig. 12); default 0",
+    ),
+    "cmq_dalpha": (
+        "damping.delta_alpha_deg",
+        "DEG",
+        "shift the zero-alpha peak to DEG deg (Fig. 13); default 0",
+    ),
+}
+
+
 def add_damping_options(parser):
+    """The damping options of `case`, from their schema entries (flag, range, default)."""
+    from ..config import schema
+
     group = parser.add_argument_group("SIAD pitch-damping parameterization (paper Figs. 10-13)")
+    for dest, (key, metavar, help_text) in DAMPING_OPTIONS.items():
+        param = schema.param(key)
+        group.add_argument(
+            param.cli,
+            dest=dest,
+            type=schema_value(key),
+            default=param.default,
+            metavar=metavar,
+            help=help_text,
+        )
+
+
+def override(text: str):
+    """argparse type of `--set KEY=VALUE`."""
+    from ..config.scenario import parse_override
+    from ..errors import ConfigurationError
+
+    try:
+        return parse_override(text)
+    except ConfigurationError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--set ")) from None
+
+
+def add_scenario_options(parser, fsw: bool = True) -> None:
+    """Options that override scenario keys (checked exactly like the file) and name the FSW."""
+    group = parser.add_argument_group("scenario overrides (checked like the scenario file)")
     group.add_argument(
-        "--cmq-max",
-        type=finite_float(-1.0, 10.0),
+        "--set",
+        dest="overrides",
+        type=override,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="set a scenario key, e.g. --set damping.cmq_max=1.5 (repeatable; keys in scenarios/README.md)",
+    )
+    group.add_argument(
+        "--siad",
+        type=schema_value("siad.type"),
         default=None,
-        metavar="X",
-        help="cap C_mq at X (Fig. 10); default: no cap",
+        help="override the scenario's SIAD: iso, tc or none",
     )
     group.add_argument(
-        "--cmq-scale",
-        type=finite_float(0.0, 10.0),
-        default=1.0,
-        metavar="L",
-        help="scale C_mq by lambda = L (Eq. 16, Fig. 11); default 1",
+        "--rate",
+        type=schema_value("rates.physics_hz"),
+        default=None,
+        metavar="HZ",
+        help="physics exchange rate (default 100 Hz)",
     )
-    group.add_argument(
-        "--cmq-dmach",
-        type=finite_float(-3.0, 3.0),
-        default=0.0,
-        metavar="DM",
-        help="shift the instability onset down by DM in Mach (Fig. 12); default 0",
+    if not fsw:
+        return
+    software = parser.add_argument_group("flight software under test (docs/fsw_interface.md)")
+    software.add_argument(
+        "--fsw",
+        default=None,
+        metavar="SPEC",
+        help="a plug-in: PATH.py:Class or module:Class (builtin: the built-in logic)",
     )
-    group.add_argument(
-        "--cmq-dalpha",
-        type=finite_float(0.0, 20.0),
-        default=0.0,
-        metavar="DEG",
-        help="shift the zero-alpha peak to DEG deg (Fig. 13); default 0",
+    software.add_argument(
+        "--fsw-command",
+        default=None,
+        metavar="CMD",
+        help="start this command as the flight software (an external ROS 2 node)",
     )
+    software.add_argument(
+        "--fsw-node",
+        default=None,
+        metavar="NAME",
+        help="the ROS node name of --fsw-command's node (default: discovered)",
+    )
+    software.add_argument(
+        "--fsw-attach",
+        default=None,
+        metavar="NODE",
+        help="the flight software is NODE, started by you in the run's ROS domain",
+    )
+
+
+def scenario_overrides(args) -> list:
+    """The (dotted key, value) overrides of ARGS, in the order they apply."""
+    out = list(getattr(args, "overrides", []) or [])
+    if getattr(args, "siad", None) is not None:
+        out.append(("siad.type", args.siad))
+    if getattr(args, "rate", None) is not None:
+        out.append(("rates.physics_hz", args.rate))
+    given = [name for name in ("fsw", "fsw_command", "fsw_attach") if getattr(args, name, None)]
+    if len(given) > 1:
+        from ..errors import UsageError
+
+        flags = " and ".join("--" + n.replace("_", "-") for n in given)
+        raise UsageError(
+            f"{flags}: accepted is one flight software (one of --fsw, --fsw-command, --fsw-attach)"
+        )
+    if getattr(args, "fsw", None):
+        out.append(("deploy_logic.plugin", args.fsw))
+    if getattr(args, "fsw_command", None):
+        external = {"command": args.fsw_command}
+        if getattr(args, "fsw_node", None):
+            external["node"] = args.fsw_node
+        out.append(("deploy_logic.external", external))
+    elif getattr(args, "fsw_attach", None):
+        out.append(("deploy_logic.external", {"node": args.fsw_attach}))
+    return out
 
 
 def damping_from(args):
@@ -172,3 +293,51 @@ def port(text: str) -> int:
     if not 1 <= value <= 65535:
         raise argparse.ArgumentTypeError(f"{text!r} is not accepted; accepted is a port number in 1..65535")
     return value
+
+
+RUN_SETTING_HELP = {
+    "run.ack_timeout_s": ("S", "stop the run when a node has not answered for S s of wall time (default 2)"),
+    "run.start_timeout_s": ("S", "stop the run when the graph is not connected after S s (default 60)"),
+    "run.realtime_factor": (
+        "FACTOR",
+        "pace sim time to the wall clock, FACTOR times real time (default "
+        "without the flag: lockstep as fast as possible; with it: 1)",
+    ),
+    "run.recorder_flush_s": ("S", "wall seconds between the recorder's chunk flushes (default 1)"),
+    "run.fsw_tick_timeout_s": ("S", "wall time a flight-software plug-in may take for one tick (default 1)"),
+}
+
+
+def add_run_settings(parser) -> None:
+    """The run.* settings of the schema as options (--ack-timeout, --realtime, ...)."""
+    from ..config import schema
+
+    group = parser.add_argument_group("run settings")
+    for key, (metavar, help_text) in RUN_SETTING_HELP.items():
+        param = schema.param(key)
+        dest = "setting_" + key.split(".", 1)[1]
+        if key == "run.realtime_factor":
+            group.add_argument(
+                param.cli,
+                dest=dest,
+                type=schema_value(key),
+                nargs="?",
+                const=1.0,
+                default=None,
+                metavar=metavar,
+                help=help_text,
+            )
+        else:
+            group.add_argument(
+                param.cli, dest=dest, type=schema_value(key), default=None, metavar=metavar, help=help_text
+            )
+
+
+def run_settings(args) -> dict:
+    """{run.* key: value} of the settings given on the command line."""
+    out = {}
+    for key in RUN_SETTING_HELP:
+        value = getattr(args, "setting_" + key.split(".", 1)[1], None)
+        if value is not None:
+            out[key] = value
+    return out

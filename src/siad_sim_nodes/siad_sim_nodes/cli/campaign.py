@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 
 from ..errors import ConfigurationError
-from .args import positive_int
+from .args import add_scenario_options, positive_int, scenario_overrides
 
 
 def add_commands(subparsers) -> None:
@@ -45,6 +45,7 @@ def add_commands(subparsers) -> None:
         "--out", default=None, metavar="DIR", help="report folder (default campaigns/<scenario name>)"
     )
     campaign.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    add_scenario_options(campaign)
     campaign.set_defaults(handler=cmd_campaign)
 
 
@@ -54,7 +55,7 @@ def cmd_campaign(args) -> int:
     from ..campaign.report import default_out_dir
     from ..progress import ProgressBar
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, scenario_overrides(args))
     if scenario.requirements is None:
         raise ConfigurationError(
             f"requirements: missing in {args.scenario}; a campaign needs a "

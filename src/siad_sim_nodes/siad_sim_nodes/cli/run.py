@@ -3,71 +3,24 @@
 from __future__ import annotations
 
 import json
-import os
 import sys
 import time
+from pathlib import Path
 
 from ..errors import ConfigurationError, UsageError
-from .args import SIAD_CHOICES, finite_float, int_in_range
+from .args import add_run_settings, add_scenario_options, int_in_range, run_settings, scenario_overrides
 
 
-def load_run_spec(scenario_path, siad=None, rate=None):
-    """The RunSpec of `siad-sim run`: scenario file (or the nominal default) plus flag overrides.
-
-    Everything is validated here, before any process starts; errors name the file and the key.
-    """
-    from ..config.scenario import default_scenario, load_scenario, scenario_from_dict
-
-    where = scenario_path or "the default scenario"
-    try:
-        if scenario_path:
-            if not os.path.isfile(scenario_path):
-                raise UsageError(f"scenario {scenario_path}: no such file; accepted is a YAML file")
-            scenario = load_scenario(scenario_path)
-        else:
-            scenario = default_scenario()
-        spec = scenario.nominal()
-        if siad is not None or rate is not None:
-            data = spec.to_scenario()
-            if siad is not None:
-                data["siad"]["type"] = siad or "none"
-            if rate is not None:
-                data["rates"]["physics_hz"] = rate
-            spec = scenario_from_dict(data, name=scenario.name).nominal()
-    except ConfigurationError as exc:
-        raise UsageError(f"{where}: {exc}") from None
-    return spec
-
-
-def recorded_run_spec(bag_path):
-    """The RunSpec of the run that made a recording (its params.yaml, next to the bag)."""
-    from pathlib import Path
-
-    import yaml
-
-    from ..config.scenario import scenario_from_dict
-
+def recorded_params_file(bag_path) -> Path:
+    """The params.yaml of the run that made the recording at BAG_PATH (next to the bag)."""
     bag = Path(bag_path)
-    candidates = [bag.parent / "params.yaml", bag / "params.yaml"]
-    params_file = next((p for p in candidates if p.is_file()), None)
-    if params_file is None:
-        raise UsageError(
-            f"--replay-sensors {bag_path}: no params.yaml of the recorded run next to "
-            "it; accepted is the bag of a `siad-sim run` folder, or give a SCENARIO"
-        )
-    params = yaml.safe_load(params_file.read_text())
-    logic = dict(params["siad_deploy_logic"]["ros__parameters"])
-    rate = logic.pop("rate_hz")
-    for key in ("expected_subscribers", "stats_file", "use_sim_time"):
-        logic.pop(key, None)
-    logic_rate = logic.pop("logic_rate_hz")
-    try:
-        return scenario_from_dict(
-            {"rates": {"physics_hz": rate, "deploy_logic_hz": logic_rate}, "deploy_logic": logic},
-            name="replay",
-        ).nominal()
-    except ConfigurationError as exc:
-        raise UsageError(f"{params_file}: {exc}") from None
+    for candidate in (bag.parent / "params.yaml", bag / "params.yaml"):
+        if candidate.is_file():
+            return candidate
+    raise UsageError(
+        f"--replay-sensors {bag_path}: no params.yaml of the recorded run next to "
+        "it; accepted is the bag of a `siad-sim run` folder, or give a SCENARIO"
+    )
 
 
 def replay_differences(recorded_bag, replay_out):
@@ -114,15 +67,21 @@ def topics_module():
 
 
 def cmd_run(args) -> int:
-    from pathlib import Path
+    from ..config.scenario import apply_overrides_to_spec, load_run_spec, recorded_run_spec
 
+    overrides = scenario_overrides(args)
     if args.replay_sensors:
         from ..recording.bag import open_bag
 
         open_bag(args.replay_sensors)  # a clear exit-2 error for a bad recording, before starting
-        spec = load_run_spec(args.scenario) if args.scenario else recorded_run_spec(args.replay_sensors)
+        if args.scenario:
+            spec = load_run_spec(args.scenario, overrides)
+        else:
+            spec = apply_overrides_to_spec(
+                recorded_run_spec(recorded_params_file(args.replay_sensors)), overrides
+            )
     else:
-        spec = load_run_spec(args.scenario, None if args.siad is None else SIAD_CHOICES[args.siad], args.rate)
+        spec = load_run_spec(args.scenario, overrides)
     from ..graph.rosenv import ensure_ros_environment
 
     ensure_ros_environment(sys.argv[1:])
@@ -134,7 +93,7 @@ def cmd_run(args) -> int:
         process_per_node=args.process_per_node,
         rerun=args.rerun,
         write_rrd=not args.no_rrd,
-        ack_timeout_s=args.ack_timeout,
+        settings=run_settings(args),
         quiet=args.json,
         ros_domain=args.ros_domain,
         replay_sensors=args.replay_sensors,
@@ -226,19 +185,6 @@ def add_commands(sub) -> None:
     )
     run.add_argument("--out", metavar="DIR", help="run folder (default runs/<timestamp>)")
     run.add_argument(
-        "--siad",
-        choices=list(SIAD_CHOICES),
-        default=None,
-        help="override the scenario's SIAD: iso, tc or none",
-    )
-    run.add_argument(
-        "--rate",
-        type=finite_float(10.0, 1000.0),
-        default=None,
-        metavar="HZ",
-        help="physics exchange rate (default 100 Hz)",
-    )
-    run.add_argument(
         "--process-per-node",
         action="store_true",
         help="run every node in its own process (default: simulation nodes composed)",
@@ -252,13 +198,6 @@ def add_commands(sub) -> None:
         help="stream live to a Rerun viewer: spawn one, or connect to ADDR",
     )
     run.add_argument("--no-rrd", action="store_true", help="do not write run.rrd after the run")
-    run.add_argument(
-        "--ack-timeout",
-        type=finite_float(0.1, 600.0),
-        default=2.0,
-        metavar="S",
-        help="stop the run when a node has not answered for S s of wall time (default 2)",
-    )
     run.add_argument(
         "--ros-domain",
         type=int_in_range(0, 232),
@@ -274,4 +213,6 @@ def add_commands(sub) -> None:
         "report differences from its recorded commands (exit 1 if any)",
     )
     run.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    add_scenario_options(run)
+    add_run_settings(run)
     run.set_defaults(handler=cmd_run)

@@ -29,33 +29,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigurationError
-from .scenario import mapping, number, text
+from . import schema
+from .values import mapping, number, text
 
-INF = math.inf
 
-# dispersible parameter -> accepted range (the same as the core's validation)
-DOMAINS = {
-    "atmosphere.density_scale": (0.01, 10.0),
-    "initial.mach": (0.5 + 1e-9, 10.0),
-    "initial.altitude": (-INF, INF),
-    "initial.flight_path_angle_deg": (-90.0, 90.0),
-    "initial.alpha_deg": (-90.0, 90.0),
-    "initial.alpha_dot_deg": (-INF, INF),
-    "damping.scale": (0.0, 10.0),
-    "damping.delta_mach": (-3.0, 3.0),
-    "damping.delta_alpha_deg": (0.0, 20.0),
-    "damping.cmq_max": (-INF, INF),
-}
-for _ch in ("mach", "alpha"):
-    DOMAINS.update(
-        {
-            f"sensors.{_ch}.bias": (-INF, INF),
-            f"sensors.{_ch}.scale_factor_error": (-0.5, 0.5),
-            f"sensors.{_ch}.white_sigma": (0.0, INF),
-            f"sensors.{_ch}.gm_sigma": (0.0, INF),
-            f"sensors.{_ch}.gm_tau_s": (1e-3, INF),
-        }
-    )
+def _domain(param) -> tuple[float, float]:
+    """A dispersible parameter's accepted range as closed bounds (open ones nudged inside)."""
+    low = -math.inf if param.low is None else param.low
+    high = math.inf if param.high is None else param.high
+    if param.low_open:
+        low = math.nextafter(low, math.inf)
+    if param.high_open:
+        high = math.nextafter(high, -math.inf)
+    return low, high
+
+
+# dispersible parameter -> accepted range: the schema's (config/schema.py, `dispersible`)
+DOMAINS = {key: _domain(schema.param(key)) for key in schema.DISPERSIBLE}
 DISTRIBUTIONS = ("normal", "uniform")
 SPEC_KEYS = ("dist", "mean", "sigma", "min", "max")
 
@@ -90,16 +80,8 @@ class Dispersions:
 
 
 def _nominal(base, path: str):
-    case, sensors = base.case, base.sensors
-    head, _, rest = path.partition(".")
-    if head == "atmosphere":
-        return case.density_scale
-    if head == "initial":
-        return getattr(case.initial, rest)
-    if head == "damping":
-        return getattr(case.damping, rest)
-    channel, _, name = rest.partition(".")
-    return getattr(getattr(sensors, channel), name)
+    """The nominal value of PATH in the base run (None for a null such as damping.cmq_max)."""
+    return base.values[path]
 
 
 def _tree(value, key: str, prefix: str):

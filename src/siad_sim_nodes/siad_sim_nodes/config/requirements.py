@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import ConfigurationError
-from .scenario import mapping, number
+from .values import mapping, number
 
 KEYS = ("parachute_commanded", "chute_alpha_max_deg", "chute_mach_window", "siad_mach")
 

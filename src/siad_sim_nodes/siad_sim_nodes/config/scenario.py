@@ -1,42 +1,42 @@
 """Scenario files: one YAML that drives a single run (`siad-sim run`) or a campaign.
 
-Strict: every mapping rejects unknown keys, every number is checked, and every
-error is a ConfigurationError whose message names the offending key by its
-dotted path (e.g. `dispersions.sensors.mach.bias.sigma`) and says what is
-accepted. The schema is documented in scenarios/README.md; in short:
+A scenario is a nested mapping whose leaves are the parameters of config/schema.py, plus the
+`deploy_logic` section (fsw/spec.py), `requirements` and `dispersions` (inline or a file name,
+relative to the scenario). Loading is strict and happens before anything starts:
 
-    seed: 7                      # base seed (int >= 0)
-    name: ...                    # optional, defaults to the file's stem
-    description: ...             # optional
-    siad: {type: isotensoid, inflation_duration_s: 1.0}   # or just: siad: isotensoid
-    damping: {cmq_max: null, scale: 1.0, delta_mach: 0.0, delta_alpha_deg: 0.0}
-    initial: {mach: 6.0, altitude: 13500.0, flight_path_angle_deg: 0.0, alpha_deg: 2.0,
-              alpha_dot_deg: 0.0}
-    atmosphere: {model: glenn, table: null, density_scale: 1.0}
-    rates: {physics_hz: 100, deploy_logic_hz: 20}
-    sensors: {mach: {...ChannelConfig...}, alpha: {...}, faults: [{kind, channel, start_s, end_s, bias}]}
-    deploy_logic: {policy: combined, ...DeployLogicParameters...}   # policy is required
-    end: {mach_floor: 0.8, min_altitude: 0.0, max_time: 600.0, chute_margin_s: 1.0}
-    requirements: {...} or "path/to/requirements.yaml"
-    dispersions: {...} or "path/to/dispersions.yaml"
+1. the YAML is read within bounds (yamlio: no aliases, size and depth caps, UTF-8);
+2. every mapping rejects unknown keys; every leaf is checked against its schema entry;
+3. command-line overrides (`--set KEY=VALUE`, `--siad`, `--rate`, `--fsw ...`) are applied to
+   the nested mapping, so they are checked exactly like the file;
+4. the resolved run is assembled from the flat {dotted key: value} mapping by the core's own
+   constructors, which check the relations between parameters (rates that are whole multiples
+   of the step, a parachute window below the SIAD Mach, ...), and the atmosphere is loaded.
 
-Every section but deploy_logic.policy is optional and defaults to the paper's
-nominal case (Table 1 initial state, SIAD at Mach 5) with ideal sensors.
+Every error is one ConfigurationError line naming the file and the dotted key and saying what is
+accepted (`scenario s.yaml: damping.cmq_max=20.0: accepted is a number in [-1, 10], or null
+(no cap)`). The sections and their keys are listed in scenarios/README.md; every section is
+optional and defaults to the paper's nominal case (Table 1, SIAD at Mach 5) with ideal sensors,
+except that `deploy_logic` must name the flight software (a policy for the built-in one).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields, replace
+import copy
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..core import CaseConfig, DampingParameterization, EndConditions, InitialState
+from ..core.atmosphere import make_atmosphere
 from ..core.sensors import CHANNELS, ChannelConfig, FaultWindow, SensorConfig
 from ..errors import ConfigurationError
-from ..flight_software import POLICIES, DeployLogicParameters
-from ..yamlio import load_yaml_file
+from ..flight_software import DeployLogicParameters
+from ..fsw.spec import BUILTIN, FswSpec, external_spec, plugin_spec
+from ..yamlio import load_yaml_file, load_yaml_text
+from . import schema
+from .values import mapping, short
 
 TOP_LEVEL = (
     "seed",
@@ -50,80 +50,23 @@ TOP_LEVEL = (
     "sensors",
     "deploy_logic",
     "end",
+    "model",
     "requirements",
     "dispersions",
 )
-SIAD_KEYS = ("type", "inflation_duration_s")
-SIAD_TYPES = ("isotensoid", "tension_cone", "none")
-DAMPING_KEYS = tuple(f.name for f in fields(DampingParameterization))
-INITIAL_KEYS = tuple(f.name for f in fields(InitialState))
-ATMOSPHERE_KEYS = ("model", "table", "density_scale")
-RATES_KEYS = ("physics_hz", "deploy_logic_hz")
-SENSOR_KEYS = CHANNELS + ("faults",)
-CHANNEL_KEYS = tuple(f.name for f in fields(ChannelConfig))
-FAULT_KEYS = ("kind", "channel", "start_s", "end_s", "bias")
-LOGIC_KEYS = tuple(
-    f.name for f in fields(DeployLogicParameters) if f.name not in ("logic_rate_hz", "physics_dt")
-)
-END_KEYS = ("mach_floor", "min_altitude", "max_time", "chute_margin_s")
+SECTIONS = ("siad", "damping", "initial", "atmosphere", "rates", "end", "model")
+CHANNEL_KEYS = tuple(f.name for f in ChannelConfig.__dataclass_fields__.values())
+LOGIC_NAMES = tuple(k.split(".", 1)[1] for k in schema.LOGIC_KEYS)
+DEPLOY_FORMS = ("plugin", "params", "external")
+SENSOR_STREAM = 0x5E45  # stream id of the sensor seed
 
 
-# --- small strict readers ------------------------------------------------------------------------
-
-
-def mapping(value, key: str, allowed) -> dict:
-    """value as a dict whose keys are all in allowed; ConfigurationError naming the key otherwise."""
-    if value is None:
-        return {}
-    if not isinstance(value, dict):
-        raise ConfigurationError(
-            f"{key}: accepted is a mapping with keys {', '.join(allowed)}; got {type(value).__name__}"
-        )
-    for name in value:
-        if name not in allowed:
-            where = f"{key}.{name}" if key else str(name)
-            raise ConfigurationError(f"{where}: unknown key; accepted are {', '.join(allowed)}")
-    return value
-
-
-def number(value, key: str, low=None, high=None, low_open=False, nullable=False):
-    if value is None and nullable:
-        return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigurationError(
-            f"{key}={value!r}: accepted is a finite number" + (" or null" if nullable else "")
-        )
-    if low is not None and (value <= low if low_open else value < low):
-        raise ConfigurationError(f"{key}={value!r}: accepted is a number {'>' if low_open else '>='} {low:g}")
-    if high is not None and value > high:
-        raise ConfigurationError(f"{key}={value!r}: accepted is a number <= {high:g}")
-    return float(value)
-
-
-def integer(value, key: str, low=None, high=None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigurationError(f"{key}={value!r}: accepted is an integer")
-    if (low is not None and value < low) or (high is not None and value > high):
-        raise ConfigurationError(f"{key}={value!r}: accepted is an integer in [{low}, {high}]")
-    return int(value)
-
-
-def text(value, key: str, choices=None) -> str:
-    if not isinstance(value, str):
-        raise ConfigurationError(
-            f"{key}={value!r}: accepted is a string" + (f", one of {', '.join(choices)}" if choices else "")
-        )
-    if choices is not None and value not in choices:
-        raise ConfigurationError(f"{key}={value!r}: accepted are {', '.join(choices)}")
-    return value
-
-
-def read_yaml(path: Path, what: str):
+def read_yaml(path: Path, what: str) -> Any:
     """The YAML document at PATH, read within bounds (yamlio); errors name WHAT and PATH."""
     return load_yaml_file(path, what)
 
 
-def section_or_file(value, key: str, base: Path):
+def section_or_file(value: Any, key: str, base: Path) -> tuple[Any, str | None]:
     """An inline mapping, or a string naming a YAML file (relative to the scenario) holding it.
 
     The file holds the mapping itself, or the mapping under a single top-level `key`.
@@ -139,31 +82,26 @@ def section_or_file(value, key: str, base: Path):
     return value, None
 
 
-def _core(section: str, build):
-    """Run a core constructor, prefixing its error with the scenario section."""
-    try:
-        return build()
-    except ConfigurationError as exc:
-        message = str(exc)
-        if message.startswith(section):
-            raise
-        raise ConfigurationError(f"{section}: {message}") from None
-
-
-# --- the resolved run ------------------------------------------------------------------------------
+# --- the resolved run --------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    """Everything one run needs, fully resolved (no dispersions left)."""
+    """Everything one run needs, fully resolved (no dispersions left).
+
+    `values` is the flat {dotted schema key: value} mapping the run was built from (its
+    `seed` is this run's sensor seed); `case`, `sensors` and `deploy` are the core objects
+    built from it; `fsw` names the flight software under test."""
 
     index: int  # run index in the campaign (0 for a single run)
     case: CaseConfig
     sensors: SensorConfig  # its seed is the run's sensor seed
-    deploy: DeployLogicParameters
+    deploy: DeployLogicParameters  # the built-in logic's parameters and the tick rate
     chute_margin_s: float  # s the graph keeps running after the parachute command
     dispersed: dict = field(default_factory=dict)  # dotted path -> value drawn for this run
     scenario_name: str = ""
+    values: dict = field(default_factory=dict)
+    fsw: FswSpec = field(default_factory=FswSpec)
 
     @property
     def sensor_seed(self) -> int:
@@ -172,50 +110,32 @@ class RunSpec:
     def to_scenario(self) -> dict:
         """This run as a scenario mapping (no dispersions, no requirements): what
         `siad-sim run` takes to reproduce exactly this run in the ROS graph."""
-        c, s, d = self.case, self.sensors, self.deploy
-        logic = {k: v for k, v in d.to_parameters().items() if k in LOGIC_KEYS}
-        return {
-            "seed": int(s.seed),
-            "name": f"{self.scenario_name}#{self.index}",
-            "siad": {"type": c.siad or "none", "inflation_duration_s": c.inflation_duration},
-            "damping": {k: getattr(c.damping, k) for k in DAMPING_KEYS},
-            "initial": {k: getattr(c.initial, k) for k in INITIAL_KEYS},
-            "atmosphere": {
-                "model": c.atmosphere,
-                "table": c.atmosphere_table,
-                "density_scale": c.density_scale,
-            },
-            "rates": {"physics_hz": 1.0 / c.dt, "deploy_logic_hz": d.logic_rate_hz},
-            "sensors": {
-                **{ch: {k: getattr(getattr(s, ch), k) for k in CHANNEL_KEYS} for ch in CHANNELS},
-                "faults": [
-                    {
-                        "kind": f.kind,
-                        "channel": f.channel,
-                        "start_s": f.start_s,
-                        "end_s": f.end_s,
-                        "bias": f.bias,
-                    }
-                    for f in s.faults
-                ],
-            },
-            "deploy_logic": logic,
-            "end": {
-                "mach_floor": c.end.mach_floor,
-                "min_altitude": c.end.min_altitude,
-                "max_time": c.end.max_time,
-                "chute_margin_s": self.chute_margin_s,
-            },
-        }
+        data = nest({k: v for k, v in self.values.items() if k not in ("name", "description")})
+        data["name"] = f"{self.scenario_name}#{self.index}"
+        logic = data.pop("deploy_logic")
+        if self.fsw.kind == "builtin":
+            data["deploy_logic"] = logic
+        else:
+            data["deploy_logic"] = self.fsw.to_scenario()
+        return data
+
+
+def nest(flat: dict) -> dict:
+    """{a.b.c: v} -> {a: {b: {c: v}}} (lists copied)."""
+    out: dict = {}
+    for key, value in flat.items():
+        node = out
+        *parents, leaf = key.split(".")
+        for name in parents:
+            node = node.setdefault(name, {})
+        node[leaf] = copy.deepcopy(value)
+    return out
 
 
 def derived_seed(base: int, run: int, stream: int) -> int:
     """A 63-bit seed for one stream of one run, from the scenario's base seed (stable)."""
     state = np.random.SeedSequence([int(base), int(run), int(stream)]).generate_state(1, np.uint64)
     return int(state[0] >> np.uint64(1))
-
-
-SENSOR_STREAM = 0x5E45  # stream id of the sensor seed
 
 
 @dataclass
@@ -226,8 +146,8 @@ class Scenario:
     description: str
     seed: int
     base: RunSpec  # the nominal run (sensor seed = seed)
-    requirements: object  # campaign.requirements.Requirements or None
-    dispersions: object  # campaign.dispersions.Dispersions
+    requirements: object  # config.requirements.Requirements or None
+    dispersions: object  # config.dispersions.Dispersions
     path: str | None = None
     sources: dict = field(default_factory=dict)  # section -> file it came from
 
@@ -239,148 +159,116 @@ class Scenario:
         """Campaign run `index`: dispersions drawn from (seed, index); its own sensor seed."""
         if isinstance(index, bool) or not isinstance(index, int) or index < 0:
             raise ConfigurationError(f"run index {index!r}: accepted is an integer >= 0")
-        values = self.dispersions.draw(self.seed, index)
-        spec = apply_values(self.base, values)
-        sensors = replace(spec.sensors, seed=derived_seed(self.seed, index, SENSOR_STREAM))
-        return replace(spec, index=index, sensors=sensors, dispersed=values)
+        drawn = self.dispersions.draw(self.seed, index)
+        values = {**self.base.values, **drawn, "seed": derived_seed(self.seed, index, SENSOR_STREAM)}
+        try:
+            spec = build_spec(values, self.base.fsw, self.name, index)
+        except ConfigurationError as exc:
+            raise ConfigurationError(f"dispersions: a drawn value is not accepted: {exc}") from None
+        return replace(spec, dispersed=drawn)
 
     def runs(self, count: int) -> list[RunSpec]:
         return [self.run(i) for i in range(count)]
 
 
 def apply_values(spec: RunSpec, values: dict) -> RunSpec:
-    """A RunSpec with dispersed values (dotted paths) substituted; validates the result."""
-    case, sensors = spec.case, spec.sensors
-    by_section: dict = {}
-    for path, value in values.items():
-        head, _, rest = path.partition(".")
-        by_section.setdefault(head, {})[rest] = value
-    try:
-        if "atmosphere" in by_section:
-            case = replace(case, density_scale=by_section["atmosphere"]["density_scale"])
-        if "initial" in by_section:
-            case = replace(case, initial=replace(case.initial, **by_section["initial"]))
-        if "damping" in by_section:
-            case = replace(case, damping=replace(case.damping, **by_section["damping"]))
-        if "sensors" in by_section:
-            channels = {}
-            for rest, value in by_section["sensors"].items():
-                channel, _, name = rest.partition(".")
-                channels.setdefault(channel, {})[name] = value
-            sensors = replace(
-                sensors, **{ch: replace(getattr(sensors, ch), **kw) for ch, kw in channels.items()}
-            )
-    except ConfigurationError as exc:
-        raise ConfigurationError(f"dispersions: a drawn value is not accepted: {exc}") from None
-    return replace(spec, case=case, sensors=sensors)
+    """A RunSpec with some values (dotted schema keys) substituted; validates the result."""
+    for key, value in values.items():
+        if key not in schema.BY_KEY:
+            raise ConfigurationError(f"{key}: unknown key; accepted are the keys of the schema")
+        values = {**values, key: schema.BY_KEY[key].check(value)}
+    return build_spec({**spec.values, **values}, spec.fsw, spec.scenario_name, spec.index)
 
 
-# --- loading ---------------------------------------------------------------------------------------
+# --- overrides ---------------------------------------------------------------------------------
 
 
-def load_scenario(path) -> Scenario:
-    """Read and validate a scenario file (see the module docstring)."""
+def parse_override(text: str) -> tuple[str, Any]:
+    """`KEY=VALUE` of `--set`: a dotted scenario key and a YAML value (`null`, `2.5`, `tc`)."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ConfigurationError(f"--set {short(text)}: accepted is KEY=VALUE, e.g. damping.cmq_max=1.5")
+    if key not in schema.SCENARIO_KEYS:
+        close = [k for k in schema.SCENARIO_KEYS if k.split(".")[-1] == key.split(".")[-1]]
+        hint = f" (did you mean {close[0]}?)" if close else ""
+        raise ConfigurationError(
+            f"--set {short(key)}: unknown key{hint}; accepted are the dotted keys of scenarios/README.md"
+        )
+    value = load_yaml_text(raw, f"--set {key}", max_bytes=4096, max_depth=4)
+    return key, value
+
+
+def apply_overrides(data: dict, overrides: list[tuple[str, Any]]) -> dict:
+    """A copy of the nested scenario DATA with OVERRIDES ((dotted key, value), in order) set."""
+    data = copy.deepcopy(data)
+    for key, value in overrides:
+        if key.startswith("deploy_logic.") and key.split(".", 1)[1] in DEPLOY_FORMS:
+            section = data.get("deploy_logic")
+            section = dict(section) if isinstance(section, dict) else {}
+            form = key.split(".", 1)[1]
+            if form in ("plugin", "external"):  # a new flight software replaces the old one
+                section = {k: v for k, v in section.items() if k == "params"} if form == "plugin" else {}
+            section[form] = value
+            data["deploy_logic"] = section
+            continue
+        node = data
+        *parents, leaf = key.split(".")
+        for name in parents:
+            child = node.get(name)
+            if name == "siad" and isinstance(child, str):
+                child = {"type": child}
+            if not isinstance(child, dict):
+                child = {}
+            node[name] = child = dict(child)
+            node = child
+        node[leaf] = value
+    return data
+
+
+# --- loading -----------------------------------------------------------------------------------
+
+
+def load_scenario(path: str | Path, overrides: list[tuple[str, Any]] | None = None) -> Scenario:
+    """Read and validate a scenario file; every error is prefixed with `scenario PATH:`."""
     path = Path(path)
+    where = f"scenario {path}"
     data = read_yaml(path, "scenario")
     if not isinstance(data, dict):
-        raise ConfigurationError(
-            f"scenario {path}: accepted is a YAML mapping with keys {', '.join(TOP_LEVEL)}"
+        raise ConfigurationError(f"{where}: accepted is a YAML mapping with keys {', '.join(TOP_LEVEL)}")
+    try:
+        return scenario_from_dict(
+            data, base_dir=path.parent, name=path.stem, path=str(path), overrides=overrides
         )
-    return scenario_from_dict(data, base_dir=path.parent, name=path.stem, path=str(path))
+    except ConfigurationError as exc:
+        message = str(exc)
+        if message.startswith(("scenario ", "requirements file", "dispersions file")):
+            raise
+        raise ConfigurationError(f"{where}: {message}") from None
+
+
+def default_scenario(overrides: list[tuple[str, Any]] | None = None) -> Scenario:
+    """The scenario of `siad-sim run` without a file: the nominal isotensoid mission."""
+    return scenario_from_dict({"deploy_logic": {"policy": "combined"}}, name="nominal", overrides=overrides)
 
 
 def scenario_from_dict(
     data: dict,
-    base_dir=".",
+    base_dir: str | Path = ".",
     name: str = "scenario",
     path: str | None = None,
     require_requirements: bool = False,
+    overrides: list[tuple[str, Any]] | None = None,
 ) -> Scenario:
     from .dispersions import parse_dispersions
     from .requirements import parse_requirements
 
     base_dir = Path(base_dir)
     data = mapping(data, "", TOP_LEVEL)
-    seed = integer(data.get("seed", 0), "seed", 0, 2**63 - 1)
-    name = text(data.get("name", name), "name")
-    description = text(data.get("description", ""), "description")
-
-    # siad
-    siad_value = data.get("siad", {"type": "isotensoid"})
-    if isinstance(siad_value, str):
-        siad_value = {"type": siad_value}
-    siad = mapping(siad_value, "siad", SIAD_KEYS)
-    siad_type = text(siad.get("type", "isotensoid"), "siad.type", SIAD_TYPES)
-    inflation = number(siad.get("inflation_duration_s", 1.0), "siad.inflation_duration_s", 0.0, 30.0)
-
-    damping_map = mapping(data.get("damping"), "damping", DAMPING_KEYS)
-    damping_values = {k: number(v, f"damping.{k}", nullable=(k == "cmq_max")) for k, v in damping_map.items()}
-    damping = _core("damping", lambda: DampingParameterization(**damping_values))
-
-    initial_map = mapping(data.get("initial"), "initial", INITIAL_KEYS)
-    initial = InitialState(**{k: number(v, f"initial.{k}") for k, v in initial_map.items()})
-
-    atmosphere = mapping(data.get("atmosphere"), "atmosphere", ATMOSPHERE_KEYS)
-    model = text(atmosphere.get("model", "glenn"), "atmosphere.model", ("glenn", "tabulated"))
-    table = atmosphere.get("table")
-    if table is not None:
-        table = text(table, "atmosphere.table")
-        table = str(base_dir / table) if not Path(table).is_absolute() else table
-    if model == "tabulated" and table is None:
-        raise ConfigurationError(
-            "atmosphere.table: missing; accepted is the path of a CSV profile "
-            "when atmosphere.model is tabulated"
-        )
-    density_scale = number(
-        atmosphere.get("density_scale", 1.0), "atmosphere.density_scale", 0.0, 10.0, low_open=True
-    )
-
-    rates = mapping(data.get("rates"), "rates", RATES_KEYS)
-    physics_hz = number(rates.get("physics_hz", 100.0), "rates.physics_hz", 1.0, 10_000.0)
-    dt = 1.0 / physics_hz
-    logic_hz = number(
-        rates.get("deploy_logic_hz", 20.0), "rates.deploy_logic_hz", 0.0, physics_hz, low_open=True
-    )
-
-    end = mapping(data.get("end"), "end", END_KEYS)
-    end_values = {
-        k: number(end[k], f"end.{k}") for k in ("mach_floor", "min_altitude", "max_time") if k in end
-    }
-    end_conditions = _core("end", lambda: EndConditions(**end_values))
-    margin = number(end.get("chute_margin_s", 1.0), "end.chute_margin_s", 0.0, 60.0)
-
-    case = _core(
-        "scenario",
-        lambda: CaseConfig(
-            siad=None if siad_type == "none" else siad_type,
-            damping=damping,
-            initial=initial,
-            dt=dt,
-            inflation_duration=inflation,
-            end=end_conditions,
-            atmosphere=model,
-            atmosphere_table=table,
-            density_scale=density_scale,
-        ),
-    )
-
-    sensors = parse_sensors(data.get("sensors"), dt, seed)
-
-    logic_map = mapping(data.get("deploy_logic"), "deploy_logic", LOGIC_KEYS)
-    if "policy" not in logic_map:
-        raise ConfigurationError(f"deploy_logic.policy: missing; accepted are {', '.join(POLICIES)}")
-    text(logic_map["policy"], "deploy_logic.policy", POLICIES)
-    logic_values = {}
-    for key, value in logic_map.items():
-        default = getattr(DeployLogicParameters, key)
-        if key == "policy":
-            logic_values[key] = value
-        elif isinstance(default, int):
-            logic_values[key] = integer(value, f"deploy_logic.{key}")
-        else:
-            logic_values[key] = number(value, f"deploy_logic.{key}")
-    deploy = DeployLogicParameters(logic_rate_hz=logic_hz, physics_dt=dt, **logic_values)
-    check_timing(sensors, deploy)
+    if overrides:
+        data = apply_overrides(data, overrides)
+    values, fsw = resolve_values(data, base_dir, name)
+    base = build_spec(values, fsw, values["name"], 0)
 
     sources = {}
     req_value, sources["requirements"] = section_or_file(data.get("requirements"), "requirements", base_dir)
@@ -390,12 +278,11 @@ def scenario_from_dict(
         )
     requirements = parse_requirements(req_value) if req_value is not None else None
     disp_value, sources["dispersions"] = section_or_file(data.get("dispersions"), "dispersions", base_dir)
-    base = RunSpec(0, case, sensors, deploy, margin, {}, name)
     dispersions = parse_dispersions(disp_value, base)
     return Scenario(
-        name,
-        description,
-        seed,
+        values["name"],
+        values["description"],
+        int(values["seed"]),
         base,
         requirements,
         dispersions,
@@ -404,36 +291,136 @@ def scenario_from_dict(
     )
 
 
-def parse_sensors(value, dt: float, seed: int) -> SensorConfig:
-    sensors = mapping(value, "sensors", SENSOR_KEYS)
-    channels = {}
-    for ch in CHANNELS:
-        values = mapping(sensors.get(ch), f"sensors.{ch}", CHANNEL_KEYS)
-        channels[ch] = ChannelConfig(**{k: number(v, f"sensors.{ch}.{k}") for k, v in values.items()})
-    faults_value = sensors.get("faults") or []
-    if not isinstance(faults_value, list):
-        raise ConfigurationError(
-            f"sensors.faults: accepted is a list of fault windows ({', '.join(FAULT_KEYS)})"
-        )
-    faults = []
-    for i, item in enumerate(faults_value):
-        key = f"sensors.faults[{i}]"
-        item = mapping(item, key, FAULT_KEYS)
-        for required in ("kind", "channel", "start_s"):
-            if required not in item:
-                raise ConfigurationError(
-                    f"{key}.{required}: missing; a fault needs kind, channel and start_s"
-                )
-        faults.append(
-            FaultWindow(
-                text(item["kind"], f"{key}.kind"),
-                text(item["channel"], f"{key}.channel"),
-                number(item["start_s"], f"{key}.start_s"),
-                number(item.get("end_s"), f"{key}.end_s", nullable=True),
-                number(item.get("bias", 0.0), f"{key}.bias"),
+def resolve_values(data: dict, base_dir: Path, name: str) -> tuple[dict, FswSpec]:
+    """The flat {dotted key: value} of every scenario parameter (defaults filled), and the FSW."""
+    values = schema.defaults(schema.SCENARIO_KEYS)
+    values["name"] = name
+    for key in ("seed", "name", "description"):
+        if key in data:
+            values[key] = schema.param(key).check(data[key])
+    for section in SECTIONS:
+        raw = data.get(section)
+        if section == "siad" and isinstance(raw, str):
+            raw = {"type": raw}
+        for leaf, value in mapping(raw, section, schema.section_keys(section)).items():
+            key = f"{section}.{leaf}"
+            values[key] = schema.param(key).check(value)
+    sensors = mapping(data.get("sensors"), "sensors", CHANNELS + ("faults",))
+    for channel in CHANNELS:
+        for leaf, value in mapping(sensors.get(channel), f"sensors.{channel}", CHANNEL_KEYS).items():
+            key = f"sensors.{channel}.{leaf}"
+            values[key] = schema.param(key).check(value)
+    if "faults" in sensors:
+        values["sensors.faults"] = schema.param("sensors.faults").check(sensors["faults"])
+    table = values["atmosphere.table"]
+    if table is not None and not Path(table).is_absolute():
+        values["atmosphere.table"] = str((base_dir / table).resolve())
+    fsw, logic = deploy_logic(data.get("deploy_logic"), base_dir)
+    values.update(logic)
+    return values, fsw
+
+
+def deploy_logic(value: Any, base_dir: Path) -> tuple[FswSpec, dict]:
+    """The flight software of the `deploy_logic` section and the built-in logic's values."""
+    section = mapping(value, "deploy_logic", LOGIC_NAMES + DEPLOY_FORMS)
+    forms = [f for f in DEPLOY_FORMS if f in section]
+    inline = {k: v for k, v in section.items() if k in LOGIC_NAMES}
+    if "external" in section:
+        if inline or "plugin" in section or "params" in section:
+            raise ConfigurationError(
+                "deploy_logic.external: accepted alone; an external node takes no plugin or "
+                "built-in parameters"
             )
+        return external_spec(section["external"], "deploy_logic.external", base_dir), {}
+    if "plugin" in section or forms:
+        if inline:
+            first = sorted(inline)[0]
+            raise ConfigurationError(
+                f"deploy_logic.{first}: a built-in parameter beside deploy_logic.plugin; accepted "
+                "is deploy_logic: {plugin: builtin, params: {...}} or the parameters inline"
+            )
+        spec = plugin_spec(section.get("plugin", BUILTIN), "deploy_logic.plugin", base_dir)
+        params = section.get("params") or {}
+        if not isinstance(params, dict):
+            raise ConfigurationError("deploy_logic.params: accepted is a mapping of the plug-in's parameters")
+        if spec == BUILTIN:
+            return FswSpec(), builtin_values(params, "deploy_logic.params")
+        return FswSpec(plugin=spec, params=dict(params)), {}
+    if "policy" not in inline:
+        raise ConfigurationError(
+            "deploy_logic.policy: missing; accepted are "
+            + ", ".join(schema.POLICIES)
+            + " (the built-in logic), or deploy_logic.plugin / deploy_logic.external"
         )
-    return SensorConfig(channels["mach"], channels["alpha"], tuple(faults), dt, seed)
+    return FswSpec(), builtin_values(inline, "deploy_logic")
+
+
+def builtin_values(params: dict, where: str) -> dict:
+    out = {}
+    for leaf, value in mapping(params, where, LOGIC_NAMES).items():
+        out[f"deploy_logic.{leaf}"] = schema.param(f"deploy_logic.{leaf}").check(value, prefix(where))
+    return out
+
+
+def prefix(where: str) -> str:
+    return "" if where == "deploy_logic" else where.rsplit(".", 1)[0] + "."
+
+
+def build_spec(values: dict, fsw: FswSpec, name: str, index: int) -> RunSpec:
+    """The RunSpec of flat VALUES: the core objects check every relation between them."""
+    v = values
+    dt = 1.0 / v["rates.physics_hz"]
+    if v["initial.mach"] <= v["end.mach_floor"]:
+        raise ConfigurationError(
+            f"initial.mach={v['initial.mach']!r}: accepted is a Mach above end.mach_floor = "
+            f"{v['end.mach_floor']!r}, or the run would end at once"
+        )
+    if v["atmosphere.model"] == "tabulated" and v["atmosphere.table"] is None:
+        raise ConfigurationError(
+            "atmosphere.table: missing; accepted is the path of a CSV profile when atmosphere.model "
+            "is tabulated"
+        )
+    table = v["atmosphere.table"] if v["atmosphere.model"] == "tabulated" else None
+    atmosphere = make_atmosphere(v["atmosphere.model"], v["atmosphere.density_scale"], table)
+    try:
+        atmosphere(v["initial.altitude"])
+    except ConfigurationError as exc:
+        raise ConfigurationError(f"initial.altitude={v['initial.altitude']!r}: {exc}") from None
+    case = CaseConfig(
+        siad=None if v["siad.type"] == "none" else v["siad.type"],
+        damping=DampingParameterization(
+            cmq_max=v["damping.cmq_max"],
+            scale=v["damping.scale"],
+            delta_mach=v["damping.delta_mach"],
+            delta_alpha_deg=v["damping.delta_alpha_deg"],
+        ),
+        initial=InitialState(
+            mach=v["initial.mach"],
+            altitude=v["initial.altitude"],
+            flight_path_angle_deg=v["initial.flight_path_angle_deg"],
+            alpha_deg=v["initial.alpha_deg"],
+            alpha_dot_deg=v["initial.alpha_dot_deg"],
+        ),
+        dt=dt,
+        inflation_duration=v["siad.inflation_duration_s"],
+        end=EndConditions(
+            mach_floor=v["end.mach_floor"], min_altitude=v["end.min_altitude"], max_time=v["end.max_time"]
+        ),
+        atmosphere=v["atmosphere.model"],
+        atmosphere_table=table,
+        density_scale=v["atmosphere.density_scale"],
+        alpha_limit_deg=v["model.alpha_limit_deg"],
+    )
+    channels = {ch: ChannelConfig(**{k: v[f"sensors.{ch}.{k}"] for k in CHANNEL_KEYS}) for ch in CHANNELS}
+    faults = tuple(
+        FaultWindow(f["kind"], f["channel"], f["start_s"], f["end_s"], f["bias"]) for f in v["sensors.faults"]
+    )
+    sensors = SensorConfig(channels["mach"], channels["alpha"], faults, dt, int(v["seed"]))
+    logic = {name: v[f"deploy_logic.{name}"] for name in LOGIC_NAMES}
+    deploy = DeployLogicParameters(logic_rate_hz=v["rates.deploy_logic_hz"], physics_dt=dt, **logic)
+    if fsw.kind == "builtin":
+        check_timing(sensors, deploy)
+    return RunSpec(index, case, sensors, deploy, v["end.chute_margin_s"], {}, name, dict(values), fsw)
 
 
 def check_timing(sensors: SensorConfig, deploy: DeployLogicParameters) -> None:
@@ -448,6 +435,38 @@ def check_timing(sensors: SensorConfig, deploy: DeployLogicParameters) -> None:
             )
 
 
-def default_scenario() -> Scenario:
-    """The scenario of `siad-sim run` without a file: the nominal isotensoid mission."""
-    return scenario_from_dict({"deploy_logic": {"policy": "combined"}}, name="nominal")
+def load_run_spec(scenario_path: str | None, overrides: list[tuple[str, Any]] | None = None) -> RunSpec:
+    """The RunSpec of `siad-sim run`: a scenario file (or the nominal default) plus overrides.
+
+    Everything is validated here, before any process starts; errors name the file and the key."""
+    if scenario_path is None:
+        try:
+            return default_scenario(overrides).nominal()
+        except ConfigurationError as exc:
+            raise ConfigurationError(f"the default scenario: {exc}") from None
+    if not str(scenario_path).strip():
+        raise ConfigurationError("scenario '': accepted is the path of a YAML scenario file")
+    return load_scenario(scenario_path, overrides).nominal()
+
+
+def recorded_run_spec(params_file: str | Path) -> RunSpec:
+    """The RunSpec of the run whose params.yaml is PARAMS_FILE (the schema's reverse mapping)."""
+    from .rosparams import values_from_parameters
+
+    where = f"params file {params_file}"
+    params = read_yaml(Path(params_file), "params file")
+    values, fsw = values_from_parameters(params, where)
+    values["name"] = "replay"
+    try:
+        return build_spec(values, fsw, "replay", 0)
+    except ConfigurationError as exc:
+        raise ConfigurationError(f"{where}: {exc}") from None
+
+
+def apply_overrides_to_spec(spec: RunSpec, overrides: list[tuple[str, Any]] | None) -> RunSpec:
+    """SPEC with command-line overrides applied (re-validated like a scenario)."""
+    if not overrides:
+        return spec
+    data = spec.to_scenario()
+    data["name"] = spec.scenario_name
+    return scenario_from_dict(data, name=spec.scenario_name, overrides=overrides).nominal()

@@ -211,31 +211,32 @@ class SensorConfig:
         """Seconds between two outputs of a channel."""
         return rate_steps(getattr(self, channel).rate_hz, self.dt, channel) * self.dt
 
-    # --- flat parameter form (ROS node parameters) -----------------------------------------
+    # --- flat parameter form ---------------------------------------------------------------
 
     def to_parameters(self) -> dict:
-        """Flat {name: value} form for a ROS node: "mach.white_sigma", ..., fault_* arrays.
-
-        Fault windows become parallel arrays (fault_kinds, fault_channels,
-        fault_start_s, fault_end_s with -1 for "until the end", fault_bias).
-        """
+        """Flat {name: value} form: "seed", "dt", "mach.white_sigma", ..., and "faults", a list
+        of {kind, channel, start_s, end_s (None: until the end), bias} mappings."""
         out: dict = {"seed": int(self.seed), "dt": float(self.dt)}
         for name in CHANNELS:
             channel = getattr(self, name)
             for f in fields(ChannelConfig):
                 out[f"{name}.{f.name}"] = float(getattr(channel, f.name))
-        out["fault_kinds"] = [f.kind for f in self.faults]
-        out["fault_channels"] = [f.channel for f in self.faults]
-        out["fault_start_s"] = [float(f.start_s) for f in self.faults]
-        out["fault_end_s"] = [-1.0 if f.end_s is None else float(f.end_s) for f in self.faults]
-        out["fault_bias"] = [float(f.bias) for f in self.faults]
+        out["faults"] = [
+            {
+                "kind": f.kind,
+                "channel": f.channel,
+                "start_s": float(f.start_s),
+                "end_s": None if f.end_s is None else float(f.end_s),
+                "bias": float(f.bias),
+            }
+            for f in self.faults
+        ]
         return out
 
     @classmethod
     def from_parameters(cls, params: dict) -> SensorConfig:
         """Inverse of to_parameters (missing names take their defaults); validates."""
-        known = {"seed", "dt", "fault_kinds", "fault_channels", "fault_start_s", "fault_end_s", "fault_bias"}
-        known |= {f"{c}.{f.name}" for c in CHANNELS for f in fields(ChannelConfig)}
+        known = {"seed", "dt", "faults"} | {f"{c}.{f.name}" for c in CHANNELS for f in fields(ChannelConfig)}
         unknown = sorted(set(params) - known)
         if unknown:
             raise ConfigurationError(
@@ -249,18 +250,18 @@ class SensorConfig:
                 if f"{name}.{f.name}" in params
             }
             channels[name] = ChannelConfig(**values)
-        lists = [
-            list(params.get(k, []))
-            for k in ("fault_kinds", "fault_channels", "fault_start_s", "fault_end_s", "fault_bias")
-        ]
-        if len({len(v) for v in lists}) > 1:
-            raise ConfigurationError(
-                "fault_kinds, fault_channels, fault_start_s, fault_end_s and "
-                "fault_bias: accepted are arrays of equal length"
-            )
+        windows = params.get("faults", [])
+        if not isinstance(windows, (list, tuple)) or not all(isinstance(w, dict) for w in windows):
+            raise ConfigurationError("faults: accepted is a list of {kind, channel, start_s, end_s, bias}")
         faults = tuple(
-            FaultWindow(k, c, float(s), None if e < 0 else float(e), float(b))
-            for k, c, s, e, b in zip(*lists)
+            FaultWindow(
+                w.get("kind", ""),
+                w.get("channel", ""),
+                w.get("start_s", 0.0),
+                w.get("end_s"),
+                w.get("bias", 0.0),
+            )
+            for w in windows
         )
         return cls(
             channels["mach"],

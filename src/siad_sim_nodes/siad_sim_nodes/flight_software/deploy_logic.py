@@ -131,6 +131,7 @@ from collections import deque
 from dataclasses import asdict, dataclass, fields
 from enum import IntEnum, StrEnum
 
+from ..config import schema
 from ..core.sensors import SensedAirData, rate_steps
 from ..errors import ConfigurationError
 
@@ -153,7 +154,7 @@ class CommandType(IntEnum):
     PARACHUTE_DEPLOY = 2
 
 
-POLICIES = ("mach_target", "alpha_guard", "combined")
+POLICIES = schema.POLICIES
 ALPHA_POLICIES = ("alpha_guard", "combined")
 MACH_POLICIES = ("mach_target", "combined")
 
@@ -188,48 +189,16 @@ class DeployLogicParameters:
     chute_backup_delay_s: float = 11.0  # s after the SIAD command
 
     def __post_init__(self) -> None:
+        """Each value against its entry of the parameter schema (config/schema.py, which holds
+        the accepted ranges once), then the relations between them."""
         p = "deploy_logic."
-
-        def number(
-            name: str,
-            low: float | None = None,
-            high: float | None = None,
-            low_open: bool = False,
-            what: str | None = None,
-        ) -> None:
-            value = getattr(self, name)
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-            if ok and low is not None:
-                ok = value > low if low_open else value >= low
-            if ok and high is not None:
-                ok = value <= high
-            if not ok:
-                if what is None:
-                    lo = "(" if low_open else "["
-                    what = (
-                        f"a number in {lo}{low:g}, {high:g}]"
-                        if high is not None
-                        else f"a number {'>' if low_open else '>='} {low:g}"
-                    )
-                raise ConfigurationError(f"{p}{name}={value!r}: accepted is {what}")
-
-        def integer(name: str, low: int, high: int) -> None:
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-                raise ConfigurationError(f"{p}{name}={value!r}: accepted is an integer in [{low}, {high}]")
-
-        if self.policy not in POLICIES:
-            raise ConfigurationError(f"{p}policy={self.policy!r}: accepted are {', '.join(POLICIES)}")
-        number("physics_dt", 1e-4, 1.0)
+        for f in fields(self):
+            if f.name in ("physics_dt", "logic_rate_hz"):
+                continue
+            object.__setattr__(self, f.name, schema.param(p + f.name).check(getattr(self, f.name)))
+        if not (isinstance(self.physics_dt, float) and 1e-4 <= self.physics_dt <= 1.0):
+            raise ConfigurationError(f"{p}physics_dt={self.physics_dt!r}: accepted is a step in [1e-4, 1] s")
         rate_steps(self.logic_rate_hz, self.physics_dt, p + "logic_rate_hz")
-        for name in (
-            "siad_arm_mach",
-            "siad_mach",
-            "mach_target",
-            "chute_window_min_mach",
-            "chute_window_max_mach",
-        ):
-            number(name, 0.0, 10.0, low_open=True)
         if self.siad_arm_mach < self.siad_mach:
             raise ConfigurationError(
                 f"{p}siad_arm_mach={self.siad_arm_mach!r} < siad_mach="
@@ -253,23 +222,11 @@ class DeployLogicParameters:
                 f"[{self.chute_window_min_mach:g}, {self.chute_window_max_mach:g}] for policy "
                 f"{self.policy}"
             )
-        integer("siad_persistence", 1, 100)
-        integer("chute_persistence", 1, 100)
-        integer("frozen_samples", 0, 100_000)
-        integer("mach_jump_samples", 1, 1000)
-        integer("spike_filter_samples", 1, 15)
         if self.spike_filter_samples % 2 == 0:
             raise ConfigurationError(
                 f"{p}spike_filter_samples={self.spike_filter_samples!r}: "
                 "accepted is an odd integer in [1, 15]"
             )
-        number("alpha_guard_deg", 0.0, 90.0, low_open=True)
-        number("envelope_window_s", 0.0, 10.0, low_open=True)
-        number("staleness_limit_s", 0.0, 60.0, low_open=True)
-        number("mach_jump_limit", 0.0, 10.0, low_open=True)
-        number("mach_max_rate", 0.0, 100.0)
-        number("siad_backup_time_s", 0.0, 3600.0)
-        number("chute_backup_delay_s", 0.0, 3600.0, low_open=True)
         logic_period = self.logic_period_steps * self.physics_dt
         if self.staleness_limit_s < logic_period - 1e-12:
             raise ConfigurationError(

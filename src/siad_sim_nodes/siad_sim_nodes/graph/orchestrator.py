@@ -33,6 +33,8 @@ from pathlib import Path
 
 import yaml
 
+from ..config import schema
+from ..config.rosparams import fsw_parameters, schema_parameters
 from ..errors import ConfigurationError, SiadSimError
 from ..interface import topics
 
@@ -82,83 +84,67 @@ class RunOptions:
     process_per_node: bool = False
     rerun: str | None = None  # None, "spawn" or a gRPC address for the live viewer
     write_rrd: bool = True
-    ack_timeout_s: float = 2.0
-    recorder_flush_s: float = 1.0
     quiet: bool = False
     ros_domain: int | None = None  # None: the first free one in DOMAIN_RANGE
     replay_sensors: str | None = None  # a recording whose AirData feeds the deploy logic
     extra_env: dict = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)  # run.* schema keys -> value (default: the schema's)
+
+    def setting(self, key: str):
+        """A run.* setting (config/schema.py): the given value, else the schema's default."""
+        return self.settings.get(key, schema.param(key).default)
+
+
+def run_option_values(options: RunOptions) -> dict:
+    """The run options as schema values (the run.* keys of config/schema.py)."""
+    return {p.key: options.setting(p.key) for p in schema.PARAMS if not p.scenario}
 
 
 def node_parameters(spec, options: RunOptions, stats_dir: Path, bag_dir: Path) -> dict:
-    """The ros__parameters of every node for this run (a standard ROS 2 params file)."""
-    case, sensors, logic = spec.case, spec.sensors, spec.deploy
-    rate = 1.0 / case.dt
+    """The ros__parameters of every node for this run (a standard ROS 2 params file).
+
+    The user parameters come from the schema (config.rosparams); the rest is the
+    orchestrator's plumbing: expected subscribers, stats files, participants, the bag."""
     topology = REPLAY_SUBSCRIBERS if options.replay_sensors else SUBSCRIBERS
     subscribers = {t: len(s) + 1 for t, s in topology.items()}  # + the recorder
     if options.rerun:
         for t in BRIDGE_TOPICS:
             subscribers[t] += 1
     expected = [f"{t}={n}" for t, n in subscribers.items()]
+    params = schema_parameters(spec.values, run_option_values(options), spec.sensor_seed)
 
-    def common(name):
+    def plumbing(name, **extra):
         return {
-            "rate_hz": rate,
             "expected_subscribers": list(expected),
             "stats_file": str(stats_dir / f"{name}.json"),
+            **extra,
         }
 
-    damping = case.damping
-    params = {
-        "siad_clock": {
-            **common("clock"),
-            "participants": [NODE_NAMES[p] for p in PARTICIPANTS],
-            "ack_timeout_s": options.ack_timeout_s,
-        },
-        "siad_trajectory": {
-            **common("trajectory"),
-            "initial_mach": case.initial.mach,
-            "initial_altitude": case.initial.altitude,
-            "initial_flight_path_angle_deg": case.initial.flight_path_angle_deg,
-            "mach_floor": case.end.mach_floor,
-            "min_altitude": case.end.min_altitude,
-            "max_time": case.end.max_time,
-            "parachute_margin_s": spec.chute_margin_s,
-            "atmosphere": case.atmosphere,
-            "density_scale": case.density_scale,
-            "atmosphere_table": case.atmosphere_table or "",
-        },
-        "siad_aero": {
-            **common("aero"),
-            "siad": case.siad or "none",
-            "cmq_max_enabled": damping.cmq_max is not None,
-            "cmq_max": damping.cmq_max if damping.cmq_max is not None else 2.7,
-            "cmq_scale": damping.scale,
-            "cmq_delta_mach": damping.delta_mach,
-            "cmq_delta_alpha_deg": damping.delta_alpha_deg,
-            "inflation_duration": case.inflation_duration,
-            "initial_alpha_deg": case.initial.alpha_deg,
-        },
-        "siad_attitude": {
-            **common("attitude"),
-            "initial_alpha_deg": case.initial.alpha_deg,
-            "initial_alpha_dot_deg": case.initial.alpha_dot_deg,
-            "alpha_limit_deg": case.alpha_limit_deg,
-        },
-        "siad_sensors": {**common("sensors"), **_ros_values(sensors.to_parameters(), drop=("dt",))},
-        "siad_deploy_logic": {
-            **common("deploy_logic"),
-            "use_sim_time": True,
-            **_ros_values(logic.to_parameters(), drop=("physics_dt",)),
-        },
-        "siad_recorder": {"output_dir": str(bag_dir), "flush_interval_s": options.recorder_flush_s},
-    }
+    for key, node in (
+        ("clock", "siad_clock"),
+        ("trajectory", "siad_trajectory"),
+        ("aero", "siad_aero"),
+        ("attitude", "siad_attitude"),
+        ("sensors", "siad_sensors"),
+    ):
+        params[node].update(plumbing(key))
+    params["siad_clock"]["participants"] = [NODE_NAMES[p] for p in PARTICIPANTS]
+    params["siad_deploy_logic"].update(
+        plumbing("deploy_logic", use_sim_time=True), **fsw_parameters(spec.fsw)
+    )
+    params["siad_recorder"]["output_dir"] = str(bag_dir)
     if options.rerun:
         params["siad_rerun_bridge"] = {"viewer": options.rerun}
     if options.replay_sensors:
         params["siad_clock"]["participants"] = ["siad_sensors", "siad_deploy_logic"]
-        params["siad_sensors"] = {**common("sensor_replay"), "bag": str(options.replay_sensors)}
-    return {name: {"ros__parameters": values} for name, values in params.items()}
+        params["siad_sensors"] = {
+            "rate_hz": params["siad_sensors"]["rate_hz"],
+            **plumbing("sensor_replay"),
+            "bag": str(options.replay_sensors),
+        }
+    order = [*NODE_NAMES.values(), "siad_recorder", "siad_rerun_bridge"]
+    ordered = sorted(params, key=lambda n: order.index(n) if n in order else len(order))
+    return {name: {"ros__parameters": params[name]} for name in ordered}
 
 
 def default_parameters() -> dict:
@@ -182,20 +168,6 @@ BRIDGE_TOPICS = (
     topics.VEHICLE_EVENTS,
     topics.DEPLOY_STATUS,
 )
-
-
-def _ros_values(values: dict, drop=()) -> dict:
-    """Parameter values ROS accepts: no empty arrays (they have no type), no None."""
-    out = {}
-    for key, value in values.items():
-        if key in drop:
-            continue
-        if isinstance(value, list) and not value:
-            value = [""] if key in ("fault_kinds", "fault_channels") else [0.0]
-        if value is None:
-            continue
-        out[key] = value
-    return out
 
 
 class Supervisor:

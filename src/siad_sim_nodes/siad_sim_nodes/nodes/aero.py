@@ -26,7 +26,8 @@ from ..core.pitch import DEG
 from ..core.vehicle import CONFIG_SIAD, Vehicle, inflation_fraction
 from ..errors import ConfigurationError
 from ..interface import topics
-from .lockstep import LockstepNode, ParameterError, declare, finite, run_nodes, to_stamp
+from .lockstep import LockstepNode, ParameterError, run_nodes, to_stamp
+from .parameters import declare_plumbing
 
 NAN = float("nan")
 
@@ -34,36 +35,22 @@ NAN = float("nan")
 class AeroNode(LockstepNode):
     def __init__(self, **kwargs):
         super().__init__("siad_aero", **kwargs)
-        siad = declare(
-            self,
-            "siad",
-            "isotensoid",
-            lambda v: v in ("isotensoid", "tension_cone", "none", "iso", "tc"),
-            "isotensoid, tension_cone or none",
-        )
-        cap_enabled = declare(self, "cmq_max_enabled", False)
+        p = self.parameters
         try:
             damping = DampingParameterization(
-                cmq_max=declare(self, "cmq_max", 2.7, finite(-1.0, 10.0), "a number in [-1, 10]")
-                if cap_enabled
-                else None,
-                scale=declare(self, "cmq_scale", 1.0, finite(0.0, 10.0), "a number in [0, 10]"),
-                delta_mach=declare(self, "cmq_delta_mach", 0.0, finite(-3.0, 3.0), "a number in [-3, 3]"),
-                delta_alpha_deg=declare(
-                    self, "cmq_delta_alpha_deg", 0.0, finite(0.0, 20.0), "an angle in [0, 20] deg"
-                ),
+                cmq_max=p["cmq_max"],
+                scale=p["cmq_scale"],
+                delta_mach=p["cmq_delta_mach"],
+                delta_alpha_deg=p["cmq_delta_alpha_deg"],
             )
-            self.vehicle = Vehicle(
-                None if siad == "none" else siad,
-                damping,
-                declare(self, "inflation_duration", 1.0, finite(0.0, 30.0), "a time in [0, 30] s"),
-            )
+            siad = None if p["siad"] == "none" else p["siad"]
+            self.vehicle = Vehicle(siad, damping, p["inflation_duration_s"])
         except ConfigurationError as exc:
             raise ParameterError(f"node siad_aero: {exc}") from None
-        self.alpha0 = (
-            declare(self, "initial_alpha_deg", 2.0, finite(-90.0, 90.0), "an angle in [-90, 90] deg") * DEG
+        self.alpha0 = p["initial_alpha_deg"] * DEG
+        self.wait_for_deploy_logic = declare_plumbing(
+            self, "wait_for_deploy_logic", True, "true (lockstep with the flight software) or false"
         )
-        self.wait_for_deploy_logic = declare(self, "wait_for_deploy_logic", True)
         self.alpha_step = self.vehicle.damping.alpha_step_deg * DEG
         self.pub = self.make_publisher(AeroCoefficients, topics.AERO)
         self.event_pub = self.make_publisher(VehicleEvent, topics.VEHICLE_EVENTS)

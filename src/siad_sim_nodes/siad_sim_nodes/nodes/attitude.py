@@ -15,26 +15,19 @@ import math
 import numpy as np
 from siad_msgs.msg import AeroCoefficients, PitchState, TrajectoryState, VehicleEvent
 
-from ..core.pitch import ATOL, DEG, RTOL, PitchSegmentIntegrator, harmonic_envelope, pitch_terms
+from ..core.pitch import DEG, PitchSegmentIntegrator, harmonic_envelope, pitch_terms
 from ..interface import topics
-from .lockstep import LockstepNode, declare, finite, run_nodes, to_stamp
+from .lockstep import LockstepNode, run_nodes, to_stamp
 
 
 class AttitudeNode(LockstepNode):
     def __init__(self, **kwargs):
         super().__init__("siad_attitude", **kwargs)
-        self.alpha = (
-            declare(self, "initial_alpha_deg", 2.0, finite(-90.0, 90.0), "an angle in [-90, 90] deg") * DEG
-        )
-        self.alpha_dot = (
-            declare(self, "initial_alpha_dot_deg", 0.0, finite(-1e4, 1e4), "a rate in deg/s") * DEG
-        )
-        self.limit_deg = declare(
-            self, "alpha_limit_deg", 10.0, finite(0.1, 89.0), "an angle in [0.1, 89] deg"
-        )
-        rtol = declare(self, "rtol", RTOL, finite(1e-12, 1e-2), "a tolerance in [1e-12, 1e-2]")
-        atol = declare(self, "atol", ATOL, finite(1e-20, 1e-3), "a tolerance in [1e-20, 1e-3]")
-        self.rtol, self.atol = rtol, atol
+        p = self.parameters
+        self.alpha = p["initial_alpha_deg"] * DEG
+        self.alpha_dot = p["initial_alpha_dot_deg"] * DEG
+        self.limit_deg = p["alpha_limit_deg"]
+        self.rtol, self.atol = p["rtol"], p["atol"]
         self.integrator = None
         self.pub = self.make_publisher(PitchState, topics.PITCH)
         self.event_pub = self.make_publisher(VehicleEvent, topics.VEHICLE_EVENTS)

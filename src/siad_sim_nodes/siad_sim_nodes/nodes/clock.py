@@ -16,7 +16,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import StepAck, VehicleEvent
 
 from ..interface import topics
-from .lockstep import ACK_TOPICS, READY_STEP, LockstepNode, ack_from_cdr, declare, finite, run_nodes, to_stamp
+from .lockstep import ACK_TOPICS, READY_STEP, LockstepNode, ack_from_cdr, run_nodes, to_stamp
+from .parameters import declare_plumbing
 
 EXIT_TIMEOUT = 3
 
@@ -26,22 +27,19 @@ class ClockNode(LockstepNode):
 
     def __init__(self, **kwargs):
         super().__init__("siad_clock", **kwargs)
-        self.participants = declare(
+        self.participants = declare_plumbing(
             self,
             "participants",
             ["siad_trajectory"],
-            lambda v: len(v) > 0 and all(v),
             "a non-empty list of node names",
+            lambda v: len(v) > 0 and all(v),
         )
-        self.ack_timeout_s = declare(
-            self, "ack_timeout_s", 2.0, finite(0.05, 600.0), "a wall time in [0.05, 600] s"
+        self.max_steps = declare_plumbing(
+            self, "max_steps", 10_000_000, "an integer > 0", lambda v: isinstance(v, int) and v > 0
         )
-        self.start_timeout_s = declare(
-            self, "start_timeout_s", 60.0, finite(1.0, 3600.0), "a wall time in [1, 3600] s"
-        )
-        self.max_steps = declare(
-            self, "max_steps", 10_000_000, lambda v: isinstance(v, int) and v > 0, "an integer > 0"
-        )
+        self.ack_timeout_s = self.parameters["ack_timeout_s"]
+        self.start_timeout_s = self.parameters["start_timeout_s"]
+        self.realtime_factor = self.parameters["realtime_factor"]
         self.clock_pub = self.make_publisher(ClockMsg, topics.CLOCK)
         self.event_pub = self.make_publisher(VehicleEvent, topics.VEHICLE_EVENTS)
         self.subscribe(StepAck, topics.STEP_ACK, self.on_ack)

@@ -40,6 +40,7 @@ from siad_msgs.msg import StepAck
 
 from ..errors import ParameterError
 from ..interface import topics
+from .parameters import declare_plumbing, declare_schema_parameters
 
 READY_STEP = 2**64 - 1
 """StepAck.step value meaning: this node is connected and ready for step 0."""
@@ -110,7 +111,8 @@ def step_of(seconds: float, dt: float) -> int:
 
 
 def declare(node: Node, name: str, default, check=None, accepted: str = ""):
-    """Declare a parameter and validate it; ParameterError names it and what is accepted."""
+    """Declare a node-local parameter that has no schema entry (e.g. the Rerun bridge's) and
+    validate it; ParameterError names it and what is accepted."""
     value = node.declare_parameter(name, default).value
     if check is not None and not check(value):
         raise ParameterError(f"node {node.get_name()}: parameter {name}={value!r}: accepted is {accepted}")
@@ -126,17 +128,18 @@ class LockstepNode(Node):
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name, **kwargs)
-        self.rate_hz = declare(self, "rate_hz", 100.0, finite(1.0, 10000.0), "a rate in [1, 10000] Hz")
+        self.parameters = declare_schema_parameters(self)
+        self.rate_hz = self.parameters["rate_hz"]
         self.dt = 1.0 / self.rate_hz
-        expected = declare(
+        expected = declare_plumbing(
             self,
             "expected_subscribers",
             [""],
-            lambda v: all(_expected_entry_ok(e) for e in v if e),
             "entries 'topic=count'",
+            lambda v: all(_expected_entry_ok(e) for e in v if e),
         )
         self.expected_subscribers = dict(_parse_expected(e) for e in expected if e)
-        self.stats_file = declare(self, "stats_file", "")
+        self.stats_file = declare_plumbing(self, "stats_file", "", "a file path, or '' for none")
         self.published: Counter = Counter()
         self.busy_seconds = 0.0
         self.steps_done = 0

@@ -16,7 +16,8 @@ from siad_msgs.msg import AirData
 
 from ..errors import ConfigurationError
 from ..interface import topics
-from .lockstep import LockstepNode, ParameterError, declare, from_stamp, run_nodes, step_of
+from .lockstep import LockstepNode, ParameterError, from_stamp, run_nodes, step_of
+from .parameters import declare_plumbing
 
 _STEP = struct.Struct("<Q")
 
@@ -38,7 +39,7 @@ def recorded_air_data(bag_path):
 class SensorReplayNode(LockstepNode):
     def __init__(self, **kwargs):
         super().__init__("siad_sensors", **kwargs)
-        bag = declare(self, "bag", "", lambda v: bool(v), "the path of a recording")
+        bag = declare_plumbing(self, "bag", "", "the path of a recording", lambda v: bool(v))
         try:
             self.samples, last_ns = recorded_air_data(bag)
         except ConfigurationError as exc:

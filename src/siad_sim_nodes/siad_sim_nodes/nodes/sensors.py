@@ -21,25 +21,14 @@ from ..interface import topics
 from .lockstep import LockstepNode, ParameterError, run_nodes, to_stamp
 
 
-def declare_sensor_config(node, dt: float) -> SensorConfig:
-    """Declare the sensor model's flat parameters (SensorConfig.to_parameters) and build it."""
-    defaults = SensorConfig(dt=dt).to_parameters()
-    values = {}
-    for name, default in defaults.items():
-        if name == "dt":
-            continue
-        if isinstance(default, list):
-            # ROS parameters cannot be empty untyped arrays: [""] / [0.0] stand for "none".
-            default = default or ([""] if name in ("fault_kinds", "fault_channels") else [0.0])
-        values[name] = node.declare_parameter(name, default).value
-    for name in ("fault_kinds", "fault_channels"):
-        values[name] = [v for v in values[name] if v]
-    count = len(values["fault_kinds"])
-    for name in ("fault_start_s", "fault_end_s", "fault_bias"):
-        values[name] = list(values[name])[:count] if count or values[name] != [0.0] else []
-    values["dt"] = dt
+def sensor_config(node: LockstepNode) -> SensorConfig:
+    """The sensor model of the node's (schema-declared) parameters."""
+    p = node.parameters
+    values = {name: value for name, value in p.items() if name.split(".")[0] in CHANNELS}
     try:
-        return SensorConfig.from_parameters(values)
+        return SensorConfig.from_parameters(
+            {**values, "faults": p["faults"], "seed": p["seed"], "dt": node.dt}
+        )
     except ConfigurationError as exc:
         raise ParameterError(f"node {node.get_name()}: {exc}") from None
 
@@ -62,7 +51,7 @@ def next_delivery(step: int, schedule) -> int:
 class SensorsNode(LockstepNode):
     def __init__(self, **kwargs):
         super().__init__("siad_sensors", **kwargs)
-        self.config = declare_sensor_config(self, self.dt)
+        self.config = sensor_config(self)
         self.sensor = AirDataSensor(self.config)
         self.schedule = delivery_schedule(self.config)
         self.pub = self.make_publisher(AirData, topics.AIR_DATA)

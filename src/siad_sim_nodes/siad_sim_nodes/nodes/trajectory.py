@@ -20,43 +20,27 @@ from ..core.trajectory import EndConditions, euler_step, flight_condition
 from ..core.trajectory import TrajectoryState as CoreState
 from ..errors import ConfigurationError
 from ..interface import topics
-from .lockstep import LockstepNode, ParameterError, declare, finite, from_stamp, run_nodes, step_of, to_stamp
+from .lockstep import LockstepNode, ParameterError, from_stamp, run_nodes, step_of, to_stamp
 
 
 class TrajectoryNode(LockstepNode):
     def __init__(self, **kwargs):
         super().__init__("siad_trajectory", **kwargs)
+        p = self.parameters
         initial = InitialState(
-            mach=declare(self, "initial_mach", 6.0, finite(0.6, 10.0), "a Mach number in [0.6, 10]"),
-            altitude=declare(
-                self, "initial_altitude", 13500.0, finite(0.0, 200000.0), "an altitude in [0, 200000] m"
-            ),
-            flight_path_angle_deg=declare(
-                self, "initial_flight_path_angle_deg", 0.0, finite(-90.0, 90.0), "an angle in [-90, 90] deg"
-            ),
+            mach=p["initial_mach"],
+            altitude=p["initial_altitude"],
+            flight_path_angle_deg=p["initial_flight_path_angle_deg"],
         )
         try:
             self.end = EndConditions(
-                mach_floor=declare(self, "mach_floor", 0.8, finite(0.0, 5.99), "a Mach number in [0, 6)"),
-                min_altitude=declare(self, "min_altitude", 0.0, finite(-1e4, 1e5), "an altitude in m"),
-                max_time=declare(self, "max_time", 600.0, finite(0.01, 1e5), "a time in s > 0"),
+                mach_floor=p["mach_floor"], min_altitude=p["min_altitude"], max_time=p["max_time"]
             )
-            self.atmosphere = make_atmosphere(
-                declare(
-                    self,
-                    "atmosphere",
-                    "glenn",
-                    lambda v: v in ("glenn", "tabulated"),
-                    "'glenn' or 'tabulated'",
-                ),
-                declare(self, "density_scale", 1.0, finite(0.01, 100.0), "a factor in [0.01, 100]"),
-                declare(self, "atmosphere_table", "") or None,
-            )
+            table = p["atmosphere_table"] if p["atmosphere"] == "tabulated" else None
+            self.atmosphere = make_atmosphere(p["atmosphere"], p["density_scale"], table)
         except ConfigurationError as exc:
             raise ParameterError(f"node siad_trajectory: {exc}") from None
-        self.parachute_margin_s = declare(
-            self, "parachute_margin_s", 2.0, finite(0.0, 600.0), "a time in [0, 600] s"
-        )
+        self.parachute_margin_s = p["parachute_margin_s"]
         self.state = initial_trajectory_state(CaseConfig(siad=None, initial=initial), self.atmosphere)
         self.air = flight_condition(self.state, self.atmosphere)
         self.pub = self.make_publisher(TrajectoryState, topics.TRAJECTORY)
