@@ -164,21 +164,24 @@ EOF
 fi
 
 # --- 4. colcon build of ros_ws ---------------------------------------------------------------
-# ros_ws has no src/: colcon runs in ros_ws with --base-paths ../msgs ../src/siad_sim_nodes.
+# ros_ws has no src/: colcon runs in ros_ws with --base-paths ../msgs ../src/siad_sim_nodes
+# ../examples/team_fsw (the example flight-software team package).
 MSGS_KEY="$(printf '%s\n' "$PIP_KEY" "$(hash_files msgs)" | sha256sum | cut -c1-64)"
 NODES_KEY="$(printf '%s\n' "$PIP_KEY" "$(hash_files src/siad_sim_nodes)" | sha256sum | cut -c1-64)"
 build=()
 stamp_ok "$WS_STAMPS/siad_msgs" "$MSGS_KEY" && [[ -d "$WS/install/siad_msgs" ]] || build+=(siad_msgs)
 stamp_ok "$WS_STAMPS/siad_sim_nodes" "$NODES_KEY" && [[ -d "$WS/install/siad_sim_nodes" ]] || build+=(siad_sim_nodes)
+TEAM_KEY="$(printf '%s\n' "$PIP_KEY" "$(hash_files examples/team_fsw)" | sha256sum | cut -c1-64)"
+stamp_ok "$WS_STAMPS/team_fsw" "$TEAM_KEY" && [[ -d "$WS/install/team_fsw" ]] || build+=(team_fsw)
 if ((${#build[@]} == 0)); then
-  say "colcon: siad_msgs, siad_sim_nodes unchanged, skipped"
+  say "colcon: siad_msgs, siad_sim_nodes, team_fsw unchanged, skipped"
 else
   t0=$SECONDS
   mkdir -p "$WS"
   (
     cd "$WS"
     run_logged "$LOGDIR/colcon.log" colcon --log-base "$WS/log" build \
-      --base-paths ../msgs ../src/siad_sim_nodes \
+      --base-paths ../msgs ../src/siad_sim_nodes ../examples/team_fsw \
       --packages-select "${build[@]}" \
       --event-handlers console_direct- console_stderr- console_cohesion- \
       --cmake-args -DPython3_EXECUTABLE="$PYTHON" -DBUILD_TESTING=OFF -DCMAKE_BUILD_TYPE=Release
@@ -187,6 +190,7 @@ else
   for p in "${build[@]}"; do
     if [[ $p == siad_msgs ]]; then echo "$MSGS_KEY" >"$WS_STAMPS/siad_msgs"; fi
     if [[ $p == siad_sim_nodes ]]; then echo "$NODES_KEY" >"$WS_STAMPS/siad_sim_nodes"; fi
+    if [[ $p == team_fsw ]]; then echo "$TEAM_KEY" >"$WS_STAMPS/team_fsw"; fi
   done
   say "colcon: built ${build[*]} in $((SECONDS - t0)) s"
 fi

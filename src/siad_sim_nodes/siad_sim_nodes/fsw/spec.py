@@ -120,10 +120,10 @@ def external_spec(value: Any, key: str, base_dir: Path | None = None) -> FswSpec
     from ..config.values import mapping
 
     ext = mapping(value, key, ("command", "cwd", "node"))
-    if "node" not in ext:
+    if "node" not in ext and ext.get("command") is None:
         raise ConfigurationError(
-            f"{key}.node: missing; accepted is the ROS node name of the "
-            "flight software (what it passes to rclpy / rclcpp as its name)"
+            f"{key}.node: missing; an attached node (no command) needs its ROS node name (what it "
+            "passes to rclpy / rclcpp as its name)"
         )
     command = command_line(ext["command"], f"{key}.command") if ext.get("command") is not None else None
     cwd = ext.get("cwd")

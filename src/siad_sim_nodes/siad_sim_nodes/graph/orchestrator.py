@@ -35,8 +35,9 @@ import yaml
 
 from ..config import schema
 from ..config.rosparams import fsw_parameters, schema_parameters
-from ..errors import ConfigurationError, SiadSimError
+from ..errors import ConfigurationError, FlightSoftwareError, SiadSimError
 from ..interface import topics
+from ..interface.contract import READY_STEP
 
 SIM_NODES = ("clock", "trajectory", "aero", "attitude", "sensors")
 NODE_NAMES = {
@@ -100,12 +101,20 @@ def run_option_values(options: RunOptions) -> dict:
     return {p.key: options.setting(p.key) for p in schema.PARAMS if not p.scenario}
 
 
-def node_parameters(spec, options: RunOptions, stats_dir: Path, bag_dir: Path) -> dict:
+def node_parameters(
+    spec, options: RunOptions, stats_dir: Path, bag_dir: Path, fsw_node: str | None = None
+) -> dict:
     """The ros__parameters of every node for this run (a standard ROS 2 params file).
 
     The user parameters come from the schema (config.rosparams); the rest is the
-    orchestrator's plumbing: expected subscribers, stats files, participants, the bag."""
+    orchestrator's plumbing: expected subscribers, stats files, participants, the bag, and
+    which node is the flight software (FSW_NODE: an external one's name)."""
+    external = spec.fsw.kind == "external"
+    lockstep = options.setting("run.realtime_factor") is None
+    fsw = (fsw_node or spec.fsw.node or "") if external else NODE_NAMES["deploy_logic"]
     topology = REPLAY_SUBSCRIBERS if options.replay_sensors else SUBSCRIBERS
+    if external:  # a team's node need not subscribe to /clock
+        topology = {**topology, topics.CLOCK: tuple(n for n in topology[topics.CLOCK] if n != "deploy_logic")}
     subscribers = {t: len(s) + 1 for t, s in topology.items()}  # + the recorder
     if options.rerun:
         for t in BRIDGE_TOPICS:
@@ -128,7 +137,13 @@ def node_parameters(spec, options: RunOptions, stats_dir: Path, bag_dir: Path) -
         ("sensors", "siad_sensors"),
     ):
         params[node].update(plumbing(key))
-    params["siad_clock"]["participants"] = [NODE_NAMES[p] for p in PARTICIPANTS]
+    participants = [NODE_NAMES[p] for p in PARTICIPANTS if p != "deploy_logic"]
+    if lockstep:
+        participants.append(fsw)
+    params["siad_clock"].update(
+        participants=participants, fsw_node=fsw, start_gates=["siad_supervisor"] if external else [""]
+    )
+    params["siad_aero"].update(wait_for_deploy_logic=lockstep, fsw_node=fsw)
     params["siad_deploy_logic"].update(
         plumbing("deploy_logic", use_sim_time=True), **fsw_parameters(spec.fsw)
     )
@@ -136,7 +151,9 @@ def node_parameters(spec, options: RunOptions, stats_dir: Path, bag_dir: Path) -
     if options.rerun:
         params["siad_rerun_bridge"] = {"viewer": options.rerun}
     if options.replay_sensors:
-        params["siad_clock"]["participants"] = ["siad_sensors", "siad_deploy_logic"]
+        params["siad_clock"]["participants"] = (
+            ["siad_sensors", "siad_deploy_logic"] if lockstep else ["siad_sensors"]
+        )
         params["siad_sensors"] = {
             "rate_hz": params["siad_sensors"]["rate_hz"],
             **plumbing("sensor_replay"),
@@ -145,6 +162,16 @@ def node_parameters(spec, options: RunOptions, stats_dir: Path, bag_dir: Path) -
     order = [*NODE_NAMES.values(), "siad_recorder", "siad_rerun_bridge"]
     ordered = sorted(params, key=lambda n: order.index(n) if n in order else len(order))
     return {name: {"ros__parameters": params[name]} for name in ordered}
+
+
+def fsw_environment(spec, lockstep: bool) -> dict:
+    """What siad-sim tells a flight-software command it starts (docs/fsw_interface.md)."""
+    return {
+        "SIAD_SIM_PHYSICS_HZ": repr(1.0 / spec.case.dt),
+        "SIAD_SIM_FSW_RATE_HZ": repr(spec.deploy.logic_rate_hz),
+        "SIAD_SIM_MODE": "lockstep" if lockstep else "paced",
+        "PYTHONUNBUFFERED": "1",
+    }
 
 
 def default_parameters() -> dict:
@@ -191,6 +218,8 @@ class Supervisor:
         )
         self.events = []
         self.recorder_counts = None
+        self._gate = None
+        self.gate_published = 0
         self.on_event = on_event
         self.node.create_subscription(
             VehicleEvent, topics.VEHICLE_EVENTS, self._event, qos_for(topics.VEHICLE_EVENTS)
@@ -212,6 +241,17 @@ class Supervisor:
 
     def spin(self, seconds: float):
         self.executor.spin_once(timeout_sec=seconds)
+
+    def open_start_gate(self):
+        """READY of the supervisor: the clock may start (an external flight software checked)."""
+        from siad_msgs.msg import StepAck
+
+        from ..nodes.lockstep import qos_for
+
+        if self._gate is None:
+            self._gate = self.node.create_publisher(StepAck, topics.STEP_ACK, qos_for(topics.STEP_ACK))
+        self._gate.publish(StepAck(step=READY_STEP, next_step=0, node="siad_supervisor"))
+        self.gate_published += 1
 
     def close(self):
         self.executor.shutdown()
@@ -265,6 +305,10 @@ class Child:
     log: Path
 
 
+class _StartFault(Exception):
+    """A process died, or the user interrupted, before sim time started."""
+
+
 class Run:
     """One run of the graph (see the module docstring)."""
 
@@ -273,6 +317,63 @@ class Run:
         self.out = options.out_dir
         self.children: list[Child] = []
         self.interrupted = False
+        self.lockstep = options.setting("run.realtime_factor") is None
+        self.fsw_socket = None
+        self.fsw_node = NODE_NAMES["deploy_logic"]
+        self.start_deadline = time.monotonic() + options.setting("run.start_timeout_s")
+
+    # -- the flight software -------------------------------------------------------------------
+    def start_flight_software(self, env: dict, domain: int) -> str | None:
+        """Start (or wait for) an external flight software and find its node; its name."""
+        from .fsw_socket import FswSocket
+
+        fsw = self.spec.fsw
+        if fsw.kind != "external":
+            return None
+        self.fsw_socket = FswSocket(self.supervisor.node, fsw.node, self.lockstep)
+        if fsw.attach and not self.options.quiet:
+            print(
+                f"siad-sim run: waiting for the flight software node {fsw.node} in ROS domain {domain} "
+                f"(ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)",
+                flush=True,
+            )
+        if fsw.command is not None:
+            logs = self.out / "logs"
+            logs.mkdir(parents=True, exist_ok=True)
+            child_env = {**env, **fsw_environment(self.spec, self.lockstep)}
+            if fsw.node:
+                child_env["SIAD_SIM_FSW_NODE"] = fsw.node
+            log = logs / "fsw.log"
+            with open(log, "w") as handle:
+                try:
+                    process = subprocess.Popen(
+                        list(fsw.command),
+                        cwd=fsw.cwd,
+                        env=child_env,
+                        stdout=handle,
+                        stderr=subprocess.STDOUT,
+                        stdin=subprocess.DEVNULL,
+                        preexec_fn=_die_with_parent,
+                    )
+                except OSError as exc:
+                    raise _StartFault(
+                        f"flight software command {fsw.command[0]!r} cannot be started ({exc.strerror})"
+                    ) from None
+            self.children.append(Child("fsw", ("fsw",), process, log))
+        self.fsw_node = self.fsw_socket.discover(self.supervisor.spin, self.start_deadline, self._alive)
+        return self.fsw_node
+
+    def node_name(self, key: str) -> str:
+        return self.fsw_node if key == "fsw" else NODE_NAMES[key]
+
+    def _alive(self) -> None:
+        """Raise _StartFault if a child died or the user interrupted (during the start)."""
+        if self.interrupted:
+            raise _StartFault("interrupted (SIGINT/SIGTERM)")
+        for c in self.children:
+            status = c.process.poll()
+            if status is not None:
+                raise _StartFault(self.describe_exit(c, status))
 
     # -- processes ---------------------------------------------------------------------------------
     def layout(self):
@@ -286,7 +387,9 @@ class Run:
             groups = [(n, (n,)) for n in SIM_NODES]
         else:
             groups = [("sim", SIM_NODES)]
-        groups += [("deploy_logic", ("deploy_logic",)), ("recorder", ("recorder",))]
+        if self.spec.fsw.kind != "external":
+            groups.append(("deploy_logic", ("deploy_logic",)))
+        groups.append(("recorder", ("recorder",)))
         if self.options.rerun:
             groups.append(("rerun_bridge", ("rerun_bridge",)))
         return groups
@@ -357,9 +460,6 @@ class Run:
                 f"--out {self.out}: holds a recording already; accepted is a new or empty folder"
             )
         params_file = self.out / "params.yaml"
-        params_file.write_text(
-            yaml.safe_dump(node_parameters(self.spec, self.options, stats_dir, bag_dir), sort_keys=False)
-        )
         lock = DomainLock(self.options.ros_domain)
         env = os.environ.copy()
         env.update(
@@ -378,27 +478,49 @@ class Run:
         handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
         self.supervisor = Supervisor(lock.domain, None if self.options.quiet else self._print_event)
         try:
-            for s in handlers:
-                signal.signal(s, self._on_signal)
-            self.start(env, params_file)
-            (self.out / "processes.json").write_text(
-                json.dumps(
-                    {
-                        "ros_domain": lock.domain,
-                        "orchestrator": os.getpid(),
-                        "processes": {
-                            c.name: {"pid": c.process.pid, "nodes": [NODE_NAMES[n] for n in c.nodes]}
-                            for c in self.children
-                        },
-                    },
-                    indent=2,
+            try:
+                for s in handlers:
+                    signal.signal(s, self._on_signal)
+                fsw_node = self.start_flight_software(env, lock.domain)
+                params_file.write_text(
+                    yaml.safe_dump(
+                        node_parameters(self.spec, self.options, stats_dir, bag_dir, fsw_node),
+                        sort_keys=False,
+                    )
                 )
-                + "\n"
-            )
-            fault = self.supervise(stats_dir)
+                self.start(env, params_file)
+                if self.fsw_socket is not None:
+                    self.fsw_socket.check(self.supervisor.spin, self.start_deadline, self._alive)
+                    self.supervisor.open_start_gate()
+                (self.out / "processes.json").write_text(
+                    json.dumps(
+                        {
+                            "ros_domain": lock.domain,
+                            "orchestrator": os.getpid(),
+                            "processes": {
+                                c.name: {"pid": c.process.pid, "nodes": [self.node_name(n) for n in c.nodes]}
+                                for c in self.children
+                            },
+                        },
+                        indent=2,
+                    )
+                    + "\n"
+                )
+                fault = self.supervise(stats_dir)
+            except _StartFault as exc:
+                fault = str(exc)
+            except FlightSoftwareError as exc:
+                fault = str(exc)
             sim = [c for c in self.children if c.name not in ("recorder", "rerun_bridge")]
             self.signal(sim, signal.SIGINT)  # phase 1: write stats, keep serving the recorder
             published = self.published_counts(self.wait_for_stats(stats_dir, sim))
+            if self.fsw_socket is not None:  # counted by the supervisor, an independent subscriber
+                for topic, n in self.fsw_socket.published().items():
+                    published[topic] = published.get(topic, 0) + n
+            if self.supervisor.gate_published:
+                published[topics.STEP_ACK] = (
+                    published.get(topics.STEP_ACK, 0) + self.supervisor.gate_published
+                )
             self.wait_for_recorder(published, timeout=3.0 if self.interrupted else 20.0)
             self.stop(sim, signal.SIGTERM)  # phase 2: exit
             self.stop(
@@ -425,7 +547,13 @@ class Run:
     def supervise(self, stats_dir: Path):
         """Until the clock reports the end of the run; return a fault description or None."""
         clock_stats = stats_dir / "clock.json"
+        next_watch = time.monotonic()
         while True:
+            if self.fsw_socket is not None and time.monotonic() >= next_watch:
+                next_watch = time.monotonic() + 0.5
+                problem = self.fsw_socket.watch()
+                if problem:
+                    return problem
             if self.interrupted:
                 return "interrupted (SIGINT/SIGTERM)"
             if clock_stats.exists():
@@ -444,7 +572,13 @@ class Run:
 
     def wait_for_stats(self, stats_dir: Path, children, timeout=3.0) -> Path:
         """Until every node of the living CHILDREN has written its stats (phase 1)."""
-        wanted = [stats_dir / f"{n}.json" for c in children if c.process.poll() is None for n in c.nodes]
+        wanted = [
+            stats_dir / f"{n}.json"
+            for c in children
+            if c.process.poll() is None
+            for n in c.nodes
+            if n != "fsw"
+        ]  # a team's node writes no stats
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline and not all(p.exists() for p in wanted):
             self.supervisor.spin(0.02)
@@ -457,7 +591,7 @@ class Run:
             tail = lines[-1] if lines else ""
         except OSError:
             pass
-        nodes = ", ".join(NODE_NAMES[n] for n in child.nodes)
+        nodes = ", ".join(self.node_name(n) for n in child.nodes)
         return f"process '{child.name}' ({nodes}) exited with status {status}: {tail}"
 
     def published_counts(self, stats_dir: Path) -> dict:

@@ -34,9 +34,13 @@ def ros_environment(base: dict | None = None) -> dict:
 
     site = venv / "lib" / "python3.11" / "site-packages"
     vendored = sorted((str(p) for p in site.glob("ros_*.libs")), reverse=True)
-    prepend("LD_LIBRARY_PATH", install / "siad_msgs" / "lib", venv / "lib", *vendored)
-    prepend("AMENT_PREFIX_PATH", install / "siad_msgs", install / "siad_sim_nodes", venv)
-    prepend("PYTHONPATH", install / "siad_msgs" / "lib" / "python3.11" / "site-packages")
+    packages = sorted(p for p in install.iterdir() if p.is_dir())  # siad_msgs, team_fsw, ...
+    libraries = [p / "lib" for p in packages if (p / "lib").is_dir()]
+    prepend("LD_LIBRARY_PATH", *libraries, venv / "lib", *vendored)
+    prepend("AMENT_PREFIX_PATH", *packages, venv)
+    # siad_sim_nodes itself comes from the editable install in the venv, not from ros_ws
+    python_paths = [p / "lib" / "python3.11" / "site-packages" for p in packages if p.name != "siad_sim_nodes"]
+    prepend("PYTHONPATH", *[str(p) for p in python_paths if p.is_dir()])
     prepend("PATH", venv / "bin")
     env.update(
         {

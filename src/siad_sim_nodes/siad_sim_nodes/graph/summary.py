@@ -117,7 +117,51 @@ def build_summary(
             for c in run.children
         ],
         "node_busy_s": {name: s.get("busy_seconds") for name, s in stats.items()},
+        "fsw": fsw_summary(run, stats),
         "ros_domain": domain,
         "bag": str(bag_dir),
         "params": str(Path(run.out) / "params.yaml"),
+    }
+
+
+def fsw_summary(run, stats: dict) -> dict:
+    """The software under test, its mode, and what each of its commands took to act.
+
+    latency_steps = effect_step - step: from the step the command says its input came from
+    (DeployCommand.step: the tick) to the first step whose coefficients it changed; in lockstep
+    that is 1 by construction. arrival_step: the step the aero node was about to compute when
+    the command arrived. Pacing (paced mode): the clock's median and worst lateness per step."""
+    from ..fsw.loader import fingerprint
+
+    fsw = run.spec.fsw
+    clock = stats.get("clock", {})
+    commands = []
+    for c in stats.get("aero", {}).get("fsw_commands", []):
+        effect = c.get("effect_step")
+        commands.append(
+            {
+                "command": c["command"],
+                "step": c["step"],
+                "arrival_step": c["arrival_step"],
+                "effect_step": effect,
+                "latency_steps": None if effect is None else effect - c["step"],
+                "latency_s": None if effect is None else (effect - c["step"]) * run.spec.case.dt,
+            }
+        )
+    lateness = clock.get("lateness_s")
+    return {
+        "kind": fsw.kind,
+        "spec": fsw.plugin if fsw.kind != "external" else " ".join(fsw.command or ()) or None,
+        "node": run.fsw_node,
+        "fingerprint_sha256": fingerprint(fsw.plugin, fsw.command),
+        "mode": "lockstep" if run.lockstep else "paced",
+        "realtime_factor": clock.get("realtime_factor"),
+        "pacing": None
+        if not lateness
+        else {
+            "steps": lateness["steps"],
+            "median_lateness_ms": 1e3 * lateness["median"],
+            "worst_lateness_ms": 1e3 * lateness["worst"],
+        },
+        "commands": commands,
     }

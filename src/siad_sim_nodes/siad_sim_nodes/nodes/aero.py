@@ -12,6 +12,9 @@ tick before k, with every command that status announces.
 
 from __future__ import annotations
 
+import math
+import time
+
 from siad_msgs.msg import (
     AeroCoefficients,
     DeployCommand,
@@ -24,12 +27,14 @@ from siad_msgs.msg import (
 from ..core.damping import DampingParameterization
 from ..core.pitch import DEG
 from ..core.vehicle import CONFIG_SIAD, Vehicle, inflation_fraction
-from ..errors import ConfigurationError
+from ..errors import ConfigurationError, FlightSoftwareError
 from ..interface import topics
-from .lockstep import LockstepNode, ParameterError, run_nodes, to_stamp
+from .lockstep import LockstepNode, NodeFault, ParameterError, run_nodes, to_stamp
 from .parameters import declare_plumbing
 
 NAN = float("nan")
+COMMAND_NAMES = {DeployCommand.SIAD_DEPLOY: "SIAD_DEPLOY", DeployCommand.PARACHUTE_DEPLOY: "PARACHUTE_DEPLOY"}
+STATE_CODES = frozenset((*range(6), 255))  # DeployLogicStatus.STATE_*
 
 
 class AeroNode(LockstepNode):
@@ -51,6 +56,7 @@ class AeroNode(LockstepNode):
         self.wait_for_deploy_logic = declare_plumbing(
             self, "wait_for_deploy_logic", True, "true (lockstep with the flight software) or false"
         )
+        self.fsw_node = declare_plumbing(self, "fsw_node", "siad_deploy_logic", "a ROS node name")
         self.alpha_step = self.vehicle.damping.alpha_step_deg * DEG
         self.pub = self.make_publisher(AeroCoefficients, topics.AERO)
         self.event_pub = self.make_publisher(VehicleEvent, topics.VEHICLE_EVENTS)
@@ -70,10 +76,69 @@ class AeroNode(LockstepNode):
         self.parachute_time = None
         self.inflated_reported = False
         self.previous_mach = NAN
+        self.command_log: list[dict] = []  # every command: its step, arrival and effect step
 
     def on_command(self, msg):
+        try:
+            self.check_command(msg)
+        except FlightSoftwareError as exc:
+            raise NodeFault(self.get_name(), exc) from exc
         self.commands.append(msg)
+        self.command_log.append(
+            {
+                "command": COMMAND_NAMES[msg.command],
+                "step": int(msg.step),
+                "sim_time": float(msg.sim_time),
+                "reason": msg.reason,
+                "arrival_step": self.next_step,
+                "arrival_wall": time.monotonic(),
+                "effect_step": None,
+            }
+        )
         self.process()
+
+    def check_command(self, msg) -> None:
+        """The interface contract of a DeployCommand (docs/fsw_interface.md); FlightSoftwareError."""
+        who = f"flight software {self.fsw_node} broke the contract"
+        if msg.command not in COMMAND_NAMES:
+            raise FlightSoftwareError(
+                f"{who}: DeployCommand.command={msg.command}; accepted are "
+                "SIAD_DEPLOY=1 and PARACHUTE_DEPLOY=2"
+            )
+        name = COMMAND_NAMES[msg.command]
+        earlier = next((c for c in self.command_log if c["command"] == name), None)
+        if earlier is not None:
+            raise FlightSoftwareError(
+                f"{who}: a second {name} at step {msg.step} (the first at step "
+                f"{earlier['step']}); commands are latched: each kind once per run"
+            )
+        if name == "PARACHUTE_DEPLOY" and not any(c["command"] == "SIAD_DEPLOY" for c in self.command_log):
+            raise FlightSoftwareError(
+                f"{who}: PARACHUTE_DEPLOY at step {msg.step} before SIAD_DEPLOY; the SIAD comes first"
+            )
+        if msg.state not in STATE_CODES:
+            raise FlightSoftwareError(
+                f"{who}: DeployCommand.state={msg.state}; accepted are the "
+                "DeployLogicStatus.STATE_* codes (0-5, 255 for a state of its own)"
+            )
+        if not self.wait_for_deploy_logic:
+            return  # paced: a command takes effect when it arrives, whatever its step says
+        stamp = msg.stamp.sec + msg.stamp.nanosec * 1e-9
+        if (
+            not math.isfinite(msg.sim_time)
+            or abs(msg.sim_time - msg.step * self.dt) > 1e-6
+            or abs(stamp - msg.sim_time) > 1e-6
+        ):
+            raise FlightSoftwareError(
+                f"{who}: {name} has step {msg.step}, sim_time {msg.sim_time!r} and "
+                f"stamp {stamp:.9f}; accepted is sim_time = stamp = step * dt "
+                f"({self.dt:g} s)"
+            )
+        if msg.step > self.next_step:
+            raise FlightSoftwareError(
+                f"{who}: {name} has step {msg.step}, ahead of the simulation "
+                f"(step {self.next_step}); accepted is the step of the tick"
+            )
 
     def on_status(self, msg):
         self.status_next_step = max(self.status_next_step, msg.next_step)
@@ -98,14 +163,17 @@ class AeroNode(LockstepNode):
             self.next_step = k + 1  # the coefficients of step k acknowledge it (ACK_TOPICS)
 
     def apply_commands(self, k: int):
-        """Apply, in issue order, the commands issued before step k (they act from k on)."""
+        """Apply, in issue order, the commands that act from step k on: in lockstep those issued
+        at a tick before k; paced (not waiting for the flight software), those that arrived."""
         t = k * self.dt
-        while (
-            self.commands_applied < len(self.commands)
-            and self.commands[self.commands_applied].sim_time < t - 1e-9
+        while self.commands_applied < len(self.commands) and (
+            not self.wait_for_deploy_logic or self.commands[self.commands_applied].sim_time < t - 1e-9
         ):
             cmd = self.commands[self.commands_applied]
+            self.command_log[self.commands_applied]["effect_step"] = k
             self.commands_applied += 1
+            if not self.wait_for_deploy_logic:  # acts from k on, like a command of tick k - 1
+                cmd.sim_time = (k - 1) * self.dt
             if (
                 cmd.command == DeployCommand.SIAD_DEPLOY
                 and self.deploy_time is None
@@ -190,6 +258,9 @@ class AeroNode(LockstepNode):
                     alpha=alpha,
                 ),
             )
+
+    def extra_stats(self):
+        return {"fsw_node": self.fsw_node, "fsw_commands": self.command_log}
 
 
 def main(args=None):

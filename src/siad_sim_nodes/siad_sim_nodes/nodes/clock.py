@@ -1,10 +1,19 @@
 """Clock node: the single owner of sim time, publishing /clock in lockstep.
 
-It starts sim time once every participant is READY and its own /clock
-publisher is matched, then publishes step k only after every participant has
-acknowledged what it owes (see siad_sim_nodes.ros_support). If a participant
-owes an acknowledgement for longer than `ack_timeout_s` of wall time, the run
-stops: the clock publishes RUN_END naming the node(s) and exits with status 3.
+It starts sim time once every participant (and every start gate: the supervisor, when it
+checks an external flight software first) is READY and its own /clock publisher is matched,
+then publishes step k only after every participant has acknowledged what it owes (see
+nodes/lockstep.py). If a participant owes an acknowledgement for longer than `ack_timeout_s`
+of wall time, the run stops: the clock publishes RUN_END naming the node(s) and exits with
+status 3.
+
+The flight software's /deploy/status messages are its acknowledgements: `fsw_node` names the
+node they come from (siad_deploy_logic, or a team's external node). A status whose next_step
+is not after its step breaks the contract and stops the run.
+
+Paced mode (`realtime_factor`, `siad-sim run --realtime`): step k is published no earlier
+than t0 + k dt / factor of wall time (t0: step 0), and still only after the participants'
+acknowledgements; the lateness of every step against that schedule is kept for the summary.
 """
 
 from __future__ import annotations
@@ -37,6 +46,8 @@ class ClockNode(LockstepNode):
         self.max_steps = declare_plumbing(
             self, "max_steps", 10_000_000, "an integer > 0", lambda v: isinstance(v, int) and v > 0
         )
+        self.fsw_node = declare_plumbing(self, "fsw_node", "siad_deploy_logic", "a ROS node name")
+        self.start_gates = [g for g in declare_plumbing(self, "start_gates", [""], "node names") if g]
         self.ack_timeout_s = self.parameters["ack_timeout_s"]
         self.start_timeout_s = self.parameters["start_timeout_s"]
         self.realtime_factor = self.parameters["realtime_factor"]
@@ -44,6 +55,8 @@ class ClockNode(LockstepNode):
         self.event_pub = self.make_publisher(VehicleEvent, topics.VEHICLE_EVENTS)
         self.subscribe(StepAck, topics.STEP_ACK, self.on_ack)
         for topic, (node, has_next) in ACK_TOPICS.items():
+            if topic == topics.DEPLOY_STATUS:
+                node = self.fsw_node
             if node in self.participants:
                 self.subscribe(None, topic, self._data_ack(node, has_next), raw=True)
         self.ready = set()
@@ -59,11 +72,19 @@ class ClockNode(LockstepNode):
         self.wait_since = time.monotonic()
         self.run_started_wall = None
         self.run_wall = 0.0
+        self.lateness: list[float] = []  # paced mode: wall s each step came after its schedule
+        self._pace_timer = None
         self.create_timer(0.1, self.guarded(self.watchdog), clock=self._steady)
 
     def _data_ack(self, node: str, has_next: bool):
         def on_data(data: bytes):
             step, next_step = ack_from_cdr(data, has_next)
+            if node == self.fsw_node and next_step <= step and not self.finished:
+                self.fault(
+                    f"flight software {node} broke the contract: its status of step {step} "
+                    f"announces next_step {next_step}; accepted is a step after {step}"
+                )
+                return
             self.pending[node][step] = next_step
             self.try_advance()
 
@@ -71,6 +92,10 @@ class ClockNode(LockstepNode):
 
     def on_ack(self, msg: StepAck):
         name = msg.node
+        if name in self.start_gates and msg.step == READY_STEP:
+            self.ready.add(name)
+            self.try_start()
+            return
         if name not in self.due:
             return
         if msg.step == READY_STEP:
@@ -81,7 +106,7 @@ class ClockNode(LockstepNode):
         self.try_advance()
 
     def try_start(self):
-        if self.started or self.ready != set(self.participants):
+        if self.started or self.ready != set(self.participants) | set(self.start_gates):
             return
         if self.clock_pub.get_subscription_count() < self.expected_subscribers.get(topics.CLOCK, 0):
             return
@@ -115,7 +140,30 @@ class ClockNode(LockstepNode):
         if self.end_requested or self.step + 1 >= self.max_steps:
             self.finish(0)
             return
+        if self.realtime_factor is not None:
+            self.pace(self.step + 1)
+            return
         self.publish_step(self.step + 1)
+
+    def pace(self, step: int) -> None:
+        """Publish STEP at its wall-clock time (paced mode), or now if that has passed."""
+        due = self.run_started_wall + step * self.dt / self.realtime_factor
+        wait = due - time.perf_counter()
+        if wait <= 0.0:
+            self.lateness.append(-wait)
+            self.publish_step(step)
+            return
+        if self._pace_timer is not None:
+            return
+
+        def fire(*_):
+            self._pace_timer.cancel()
+            self.destroy_timer(self._pace_timer)
+            self._pace_timer = None
+            self.lateness.append(max(0.0, time.perf_counter() - due))
+            self.publish_step(step)
+
+        self._pace_timer = self.create_timer(wait, self.guarded(fire), clock=self._steady)
 
     def finish(self, status: int):
         self.finished = True
@@ -132,7 +180,8 @@ class ClockNode(LockstepNode):
         if not self.started:
             self.try_start()
             if not self.started and now - self.created > self.start_timeout_s:
-                missing = sorted(set(self.participants) - self.ready) or ["/clock subscribers"]
+                missing = sorted((set(self.participants) | set(self.start_gates)) - self.ready)
+                missing = missing or ["/clock subscribers"]
                 self.fault(
                     f"graph not connected after {self.start_timeout_s:g} s: waiting for {', '.join(missing)}"
                 )
@@ -167,7 +216,17 @@ class ClockNode(LockstepNode):
             "exit_status": self.exit_status,
             "finished": self.finished,
             "fault": self.fault_detail,
+            "realtime_factor": self.realtime_factor,
+            "lateness_s": pacing(self.lateness),
         }
+
+
+def pacing(lateness: list[float]) -> dict | None:
+    """Median and worst lateness of the paced steps, s (None in lockstep mode)."""
+    if not lateness:
+        return None
+    ordered = sorted(lateness)
+    return {"steps": len(ordered), "median": ordered[len(ordered) // 2], "worst": ordered[-1]}
 
 
 def main(args=None):
