@@ -38,15 +38,28 @@ from ..interface.contract import READY_STEP
 from .host import PluginHost
 from .protocol import DeployLogic
 
-STATE_CODES = {"CRUISE": 0, "SIAD_ARMED": 1, "SIAD_DEPLOYED": 2, "CHUTE_ARMED": 3, "CHUTE_DEPLOYED": 4,
-               "SAFE": 5}
+STATE_CODES = {
+    "CRUISE": 0,
+    "SIAD_ARMED": 1,
+    "SIAD_DEPLOYED": 2,
+    "CHUTE_ARMED": 3,
+    "CHUTE_DEPLOYED": 4,
+    "SAFE": 5,
+}
 STATE_OTHER = 255
 
-RELIABLE_VOLATILE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                               reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-RELIABLE_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                              reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+RELIABLE_VOLATILE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+RELIABLE_LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 READY_WHEN = {
     # our publisher topic: siad-sim nodes that must be subscribed before READY
     topics.DEPLOY_COMMAND: ("siad_aero",),
@@ -70,8 +83,13 @@ class LockstepFlightSoftware:
         physics_hz = _rate("SIAD_SIM_PHYSICS_HZ", node, "physics_hz", 100.0)
         fsw_hz = _rate("SIAD_SIM_FSW_RATE_HZ", node, "fsw_rate_hz", 20.0)
         self.dt = 1.0 / physics_hz
-        self.host = PluginHost(logic, round(physics_hz / fsw_hz), self.dt, tick_timeout_s,
-                               name=f"{node.get_name()} ({type(logic).__name__})")
+        self.host = PluginHost(
+            logic,
+            round(physics_hz / fsw_hz),
+            self.dt,
+            tick_timeout_s,
+            name=f"{node.get_name()} ({type(logic).__name__})",
+        )
         self.command_pub = node.create_publisher(DeployCommand, topics.DEPLOY_COMMAND, RELIABLE_LATCHED)
         self.status_pub = node.create_publisher(DeployLogicStatus, topics.DEPLOY_STATUS, RELIABLE_VOLATILE)
         self.ack_pub = node.create_publisher(StepAck, topics.STEP_ACK, RELIABLE_LATCHED)
@@ -100,8 +118,14 @@ class LockstepFlightSoftware:
             pending = self.samples.get(self.next_delivery)
             if pending is not None and pending.step <= self.next_tick:
                 del self.samples[self.next_delivery]
-                self.host.deliver(pending.step, pending.mach, pending.mach_valid, pending.alpha_deg,
-                                  pending.alpha_valid, pending.sample_time)
+                self.host.deliver(
+                    pending.step,
+                    pending.mach,
+                    pending.mach_valid,
+                    pending.alpha_deg,
+                    pending.alpha_valid,
+                    pending.sample_time,
+                )
                 self.covered_through = pending.next_step - 1
                 self.next_delivery = pending.next_step
                 continue
@@ -114,27 +138,43 @@ class LockstepFlightSoftware:
         t = k * self.dt
         stamp = _stamp(t)
         for command in self.host.tick(k):
-            self.command_pub.publish(DeployCommand(
-                stamp=stamp, step=k, sim_time=t, reason=command.reason,
-                command=DeployCommand.SIAD_DEPLOY if command.command == "SIAD_DEPLOY"
-                else DeployCommand.PARACHUTE_DEPLOY,
-                state=STATE_CODES.get(command.state, STATE_OTHER),
-                sensed_mach=command.sensed_mach, sensed_alpha=command.sensed_alpha,
-                sensed_alpha_envelope=command.sensed_alpha_envelope,
-            ))
+            self.command_pub.publish(
+                DeployCommand(
+                    stamp=stamp,
+                    step=k,
+                    sim_time=t,
+                    reason=command.reason,
+                    command=DeployCommand.SIAD_DEPLOY
+                    if command.command == "SIAD_DEPLOY"
+                    else DeployCommand.PARACHUTE_DEPLOY,
+                    state=STATE_CODES.get(command.state, STATE_OTHER),
+                    sensed_mach=command.sensed_mach,
+                    sensed_alpha=command.sensed_alpha,
+                    sensed_alpha_envelope=command.sensed_alpha_envelope,
+                )
+            )
         status = self.host.last_status
         issued = {c.command: c.sim_time for c in self.host.issued}
         self.next_tick = k + self.host.period
-        self.status_pub.publish(DeployLogicStatus(
-            stamp=stamp, step=k, next_step=self.next_tick, commands_issued=len(self.host.issued),
-            state=STATE_CODES.get(status.state, STATE_OTHER), fault=status.fault,
-            sensed_mach=_nan(status.sensed_mach if status.sensed_mach is not None else self.host.sample_at(k).mach),
-            sensed_alpha_envelope=_nan(math.radians(status.sensed_alpha_envelope_deg)),
-            input_stale=bool(status.input_stale), siad_commanded="SIAD_DEPLOY" in issued,
-            parachute_commanded="PARACHUTE_DEPLOY" in issued,
-            siad_command_time=issued.get("SIAD_DEPLOY", math.nan),
-            parachute_command_time=issued.get("PARACHUTE_DEPLOY", math.nan),
-        ))
+        self.status_pub.publish(
+            DeployLogicStatus(
+                stamp=stamp,
+                step=k,
+                next_step=self.next_tick,
+                commands_issued=len(self.host.issued),
+                state=STATE_CODES.get(status.state, STATE_OTHER),
+                fault=status.fault,
+                sensed_mach=_nan(
+                    status.sensed_mach if status.sensed_mach is not None else self.host.sample_at(k).mach
+                ),
+                sensed_alpha_envelope=_nan(math.radians(status.sensed_alpha_envelope_deg)),
+                input_stale=bool(status.input_stale),
+                siad_commanded="SIAD_DEPLOY" in issued,
+                parachute_commanded="PARACHUTE_DEPLOY" in issued,
+                siad_command_time=issued.get("SIAD_DEPLOY", math.nan),
+                parachute_command_time=issued.get("PARACHUTE_DEPLOY", math.nan),
+            )
+        )
 
 
 def _stamp(seconds: float):

@@ -39,7 +39,9 @@ def ros_environment(base: dict | None = None) -> dict:
     prepend("LD_LIBRARY_PATH", *libraries, venv / "lib", *vendored)
     prepend("AMENT_PREFIX_PATH", *packages, venv)
     # siad_sim_nodes itself comes from the editable install in the venv, not from ros_ws
-    python_paths = [p / "lib" / "python3.11" / "site-packages" for p in packages if p.name != "siad_sim_nodes"]
+    python_paths = [
+        p / "lib" / "python3.11" / "site-packages" for p in packages if p.name != "siad_sim_nodes"
+    ]
     prepend("PYTHONPATH", *[str(p) for p in python_paths if p.is_dir()])
     prepend("PATH", venv / "bin")
     env.update(
