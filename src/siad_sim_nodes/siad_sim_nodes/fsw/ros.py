@@ -177,7 +177,7 @@ class LockstepFlightSoftware:
         )
 
 
-def _stamp(seconds: float):
+def _stamp(seconds: float) -> Any:
     from builtin_interfaces.msg import Time
 
     ns = int(round(seconds * 1e9))

@@ -39,6 +39,10 @@ OUR_NODES = frozenset(
 )
 
 
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+"""What the ROS graph reports as the node of an endpoint whose participant is not fully known yet."""
+
+
 def _policy(value) -> str:
     return value.name.lower()
 
@@ -95,6 +99,8 @@ class FswSocket:
                 ("subscription", self.node.get_subscriptions_info_by_topic(topic)),
             ):
                 for info in infos:
+                    if info.node_name == UNKNOWN_NODE:  # discovery still incomplete: ask again later
+                        continue
                     qos = info.qos_profile
                     out.append(
                         contract.Endpoint(

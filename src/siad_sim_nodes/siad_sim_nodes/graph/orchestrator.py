@@ -592,6 +592,11 @@ class Run:
         except OSError:
             pass
         nodes = ", ".join(self.node_name(n) for n in child.nodes)
+        marker = "FlightSoftwareError: "
+        if marker in tail:  # the flight software under test broke the contract: name it first
+            where = tail.split(" in ", 1)[1].split(":", 1)[0] if "node fault in " in tail else child.name
+            exited = f"process '{child.name}' exited with status {status}"
+            return f"{tail.split(marker, 1)[1]} (detected by {where}; {exited})"
         return f"process '{child.name}' ({nodes}) exited with status {status}: {tail}"
 
     def published_counts(self, stats_dir: Path) -> dict:

@@ -29,6 +29,9 @@ TYPES = {
 }
 """Every topic of a run, all recorded (RECORDER_STATUS is the recorder's own and is not)."""
 
+FSW_TOPICS = (DEPLOY_COMMAND, DEPLOY_STATUS)
+"""Published by the flight software under test, which may be a team's node (any durability)."""
+
 LATCHED_TOPICS = (DEPLOY_COMMAND, VEHICLE_EVENTS)
 """Reliable + transient local, so that late joiners (and replays) see every command and event."""
 

@@ -74,6 +74,7 @@ class ClockNode(LockstepNode):
         self.run_wall = 0.0
         self.lateness: list[float] = []  # paced mode: wall s each step came after its schedule
         self._pace_timer = None
+        self._paced: tuple[int, float] | None = None  # (step, wall time it is due)
         self.create_timer(0.1, self.guarded(self.watchdog), clock=self._steady)
 
     def _data_ack(self, node: str, has_next: bool):
@@ -146,24 +147,28 @@ class ClockNode(LockstepNode):
         self.publish_step(self.step + 1)
 
     def pace(self, step: int) -> None:
-        """Publish STEP at its wall-clock time (paced mode), or now if that has passed."""
+        """Publish STEP at its wall-clock time (paced mode), or now if that has passed.
+
+        One periodic 1 ms timer publishes a step that is not due yet (a timer created and
+        destroyed per step stops firing after a few hundred with rclpy 9.1.2's EventsExecutor)."""
         due = self.run_started_wall + step * self.dt / self.realtime_factor
-        wait = due - time.perf_counter()
-        if wait <= 0.0:
-            self.lateness.append(-wait)
+        if time.perf_counter() >= due:
+            self.lateness.append(time.perf_counter() - due)
             self.publish_step(step)
             return
-        if self._pace_timer is not None:
+        self._paced = (step, due)
+        if self._pace_timer is None:
+            self._pace_timer = self.create_timer(0.001, self.guarded(self._pace_tick), clock=self._steady)
+
+    def _pace_tick(self, *_) -> None:
+        if self._paced is None or self.finished:
             return
-
-        def fire(*_):
-            self._pace_timer.cancel()
-            self.destroy_timer(self._pace_timer)
-            self._pace_timer = None
-            self.lateness.append(max(0.0, time.perf_counter() - due))
+        step, due = self._paced
+        now = time.perf_counter()
+        if now >= due:
+            self._paced = None
+            self.lateness.append(now - due)
             self.publish_step(step)
-
-        self._pace_timer = self.create_timer(wait, self.guarded(fire), clock=self._steady)
 
     def finish(self, status: int):
         self.finished = True

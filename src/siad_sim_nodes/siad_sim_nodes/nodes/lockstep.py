@@ -73,13 +73,21 @@ class NodeFault(RuntimeError):
         self.node_name = node_name
 
 
-def qos_for(topic: str) -> QoSProfile:
-    """Reliable, deep QoS for every topic; transient local for the latched ones and acks."""
+def qos_for(topic: str, subscriber: bool = False) -> QoSProfile:
+    """Reliable, deep QoS for every topic; transient local for the latched ones and acks.
+
+    subscriber=True: the QoS a subscription uses. On the topics a team's flight software
+    publishes (/deploy/command, /deploy/status) it is VOLATILE, which matches a publisher of
+    either durability (docs/fsw_interface.md); a TRANSIENT_LOCAL subscription would silently
+    never match a VOLATILE publisher. Every subscriber exists before step 0, so none misses a
+    sample that transient local would have kept."""
     durability = (
         DurabilityPolicy.TRANSIENT_LOCAL
         if topic in topics.LATCHED_TOPICS or topic == topics.STEP_ACK
         else DurabilityPolicy.VOLATILE
     )
+    if subscriber and topic in topics.FSW_TOPICS:
+        durability = DurabilityPolicy.VOLATILE
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=topics.QUEUE_DEPTH,
@@ -181,7 +189,9 @@ class LockstepNode(Node):
         """Subscribe with the topic's QoS; raw=True hands the callback the CDR bytes."""
         if msg_type is None:
             msg_type = message_class(topics.TYPES[topic])
-        return self.create_subscription(msg_type, topic, self.guarded(callback), qos_for(topic), raw=raw)
+        return self.create_subscription(
+            msg_type, topic, self.guarded(callback), qos_for(topic, subscriber=True), raw=raw
+        )
 
     # publishing with counts --------------------------------------------------------------------
     def make_publisher(self, msg_type, topic: str):

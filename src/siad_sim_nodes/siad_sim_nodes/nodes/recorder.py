@@ -150,7 +150,11 @@ class RecorderNode(Node):
         self._hash_checked: set[str] = set()
         for topic in recorded:
             self.create_subscription(
-                message_class(topics.TYPES[topic]), topic, self._callback(topic), qos_for(topic), raw=True
+                message_class(topics.TYPES[topic]),
+                topic,
+                self._callback(topic),
+                qos_for(topic, subscriber=True),
+                raw=True,
             )
         from siad_msgs.msg import RecorderStatus
 

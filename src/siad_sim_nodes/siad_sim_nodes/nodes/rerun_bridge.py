@@ -89,7 +89,7 @@ class RerunBridgeNode(Node):
         self._subscriptions_by_topic = {}
         for topic in self.live.topics:
             self._subscriptions_by_topic[topic] = self.create_subscription(
-                _msg_class(topics.TYPES[topic]), topic, self._callback(topic), qos_for(topic)
+                _msg_class(topics.TYPES[topic]), topic, self._callback(topic), qos_for(topic, subscriber=True)
             )
         # flush on the wall clock too, so that the viewer is current when the run pauses or ends
         self.create_timer(period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
