@@ -335,6 +335,8 @@ class _Channel:
         else:
             self.gm = self.phi * self.gm + self.gm_drive * n1
         true = self.buffer[(step - self.latency) % (self.latency + 1)]
+        if math.isnan(true):  # nothing to measure (outside the pitch model, after the parachute)
+            return None
         value = (1.0 + cfg.scale_factor_error) * true + cfg.bias + self.gm + cfg.white_sigma * n2
         frozen = False
         for fault in self.faults:

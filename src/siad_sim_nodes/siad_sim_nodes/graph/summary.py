@@ -17,6 +17,8 @@ EVENT_NAMES = {
     3: "PARACHUTE_DEPLOYED",
     4: "RUN_END",
     5: "ALPHA_LIMIT_EXCEEDED",
+    6: "MODEL_RANGE_EXCEEDED",
+    7: "OUTSIDE_MODEL",
 }
 COMMAND_NAMES = {1: "SIAD_DEPLOY", 2: "PARACHUTE_DEPLOY"}
 _PITCH = struct.Struct("<iIQdd")  # stamp.sec, stamp.nanosec, step, alpha, alpha_dot (after CDR header)
@@ -96,6 +98,7 @@ def build_summary(
         "siad": run.spec.case.siad or "none",
         "mach_alpha_10": mach_alpha_10,
         "time_alpha_10_s": time_alpha_10,
+        "attitude_model": attitude_model(events, alpha_t, alpha_v),
         "events": events,
         "sim_time_s": sim_time,
         "steps": last_step + 1,
@@ -164,4 +167,20 @@ def fsw_summary(run, stats: dict) -> dict:
             "worst_lateness_ms": 1e3 * lateness["worst"],
         },
         "commands": commands,
+    }
+
+
+def attitude_model(events: list, times, alphas) -> dict:
+    """Where the pitch model applies: the attitude history ends at the parachute command (its
+    OUTSIDE_MODEL event); the largest |alpha| it computed, deg."""
+    end = next((e for e in events if e["event"] == "OUTSIDE_MODEL"), None)
+    finite = None
+    if times is not None and len(times):
+        values = np.abs(np.asarray(alphas, dtype=float))
+        values = values[np.isfinite(values)]
+        finite = float(np.degrees(values.max())) if values.size else None
+    return {
+        "ends_s": None if end is None else end["sim_time_s"],
+        "ends_because": None if end is None else "parachute command (outside the pitch model after it)",
+        "max_abs_alpha_deg": finite,
     }

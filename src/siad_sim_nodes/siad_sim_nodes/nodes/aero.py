@@ -219,7 +219,8 @@ class AeroNode(LockstepNode):
         t = k * self.dt
         fraction = inflation_fraction(t, self.deploy_time, self.vehicle.inflation_duration)
         state = self.vehicle.aero_state(traj.mach, fraction)
-        cmq = self.vehicle.damping.curve(state.cmq_slice, alpha)
+        # no alpha outside the pitch model (after the parachute command): no C_mq at it either
+        cmq = self.vehicle.damping.curve(state.cmq_slice, alpha) if math.isfinite(alpha) else NAN
         self.send(
             topics.AERO,
             AeroCoefficients(

@@ -38,6 +38,7 @@ class AttitudeNode(LockstepNode):
         self.next_step = 0
         self.previous = None  # (trajectory, terms, cmq) of the previous step
         self.crossed = abs(self.alpha) >= self.limit_deg * DEG
+        self.outside_model = False  # after the parachute command
 
     def process(self):
         while self.next_step in self.trajectory and self.next_step in self.aero:
@@ -49,7 +50,11 @@ class AttitudeNode(LockstepNode):
                 self.integrator = PitchSegmentIntegrator(
                     aero.damping_alpha_step / DEG, self.limit_deg, self.rtol, self.atol
                 )
-            if self.previous is not None:
+            if aero.parachute_deployed and not self.outside_model:
+                self.end_model(k, traj, aero)
+            if self.outside_model:
+                self.alpha = self.alpha_dot = math.nan
+            elif self.previous is not None:
                 prev_traj, prev_terms, prev_cmq = self.previous
                 t0, t1 = (k - 1) * self.dt, k * self.dt
                 self.alpha, self.alpha_dot, crossing = self.integrator.advance(
@@ -72,7 +77,11 @@ class AttitudeNode(LockstepNode):
                             alpha=math.copysign(self.limit_deg * DEG, self.alpha),
                         ),
                     )
-            envelope = harmonic_envelope(float(self.alpha), float(self.alpha_dot), float(terms.stiffness))
+            envelope = (
+                math.nan
+                if self.outside_model
+                else harmonic_envelope(float(self.alpha), float(self.alpha_dot), float(terms.stiffness))
+            )
             self.send(
                 topics.PITCH,
                 PitchState(
@@ -87,6 +96,27 @@ class AttitudeNode(LockstepNode):
             )
             self.previous = (traj, terms, cmq)
             self.next_step = k + 1  # the pitch state of step k acknowledges it (ACK_TOPICS)
+
+    def end_model(self, k: int, traj, aero) -> None:
+        """The parachute command reached the vehicle: the pitch model (Eqs. 4-9, a free body
+        with its own aerodynamics) no longer describes it, and the paper gives no canopy, so
+        alpha is not computed from the command's time on (NaN on /attitude/pitch), and an
+        OUTSIDE_MODEL event marks where the attitude history ends."""
+        self.outside_model = True
+        last = self.alpha
+        self.send(
+            topics.VEHICLE_EVENTS,
+            VehicleEvent(
+                stamp=to_stamp(aero.parachute_time),
+                step=k,
+                event=VehicleEvent.OUTSIDE_MODEL,
+                detail="parachute command: the attitude history ends here (outside the pitch model)",
+                sim_time=aero.parachute_time,
+                true_mach=traj.mach,
+                sensed_mach=math.nan,
+                alpha=last,
+            ),
+        )
 
 
 def main(args=None):
