@@ -330,7 +330,7 @@ def test_small_campaign_report_matches_its_csv_and_jobs_do_not_change_results(tm
 def test_a_registered_graph_runner_gets_run_specs_and_is_judged_identically(tmp_path, capsys, monkeypatch):
     seen = []
 
-    def fake_graph(spec):
+    def fake_graph(spec, **settings):
         seen.append(spec.index)
         observation = simulate(spec)
         observation.engine = "fake-graph"

@@ -23,6 +23,9 @@ siad_clock:
     - siad_attitude
     - siad_sensors
     - siad_deploy_logic
+    fsw_node: siad_deploy_logic
+    start_gates:
+    - ''
 siad_trajectory:
   ros__parameters:
     initial_mach: 6.0
@@ -64,6 +67,8 @@ siad_aero:
     - /deploy/status=3
     - /vehicle/events=2
     - /lockstep/ack=2
+    wait_for_deploy_logic: true
+    fsw_node: siad_deploy_logic
 siad_attitude:
   ros__parameters:
     initial_alpha_deg: 2.0

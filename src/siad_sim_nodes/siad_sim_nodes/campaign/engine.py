@@ -105,11 +105,12 @@ def plugin_host(spec: RunSpec, tick_timeout_s: float | None = None) -> PluginHos
     )
 
 
-def simulate(spec: RunSpec) -> RunObservation:
-    """The default engine: one run in-process (see the module docstring)."""
+def simulate(spec: RunSpec, settings: dict | None = None) -> RunObservation:
+    """The default engine: one run in-process (see the module docstring). SETTINGS: run.*
+    values (the plug-in's tick budget run.fsw_tick_timeout_s)."""
     sim = StepSimulation(spec.case)
     sensor = AirDataSensor(spec.sensors)
-    host = plugin_host(spec)
+    host = plugin_host(spec, (settings or {}).get("run.fsw_tick_timeout_s"))
     observation = RunObservation()
     end_reason = None
     try:

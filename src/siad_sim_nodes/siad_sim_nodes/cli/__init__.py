@@ -31,8 +31,12 @@ def build_parser() -> OneLineParser:
 
 
 def main(argv=None) -> int:
+    """Run the command line (ARGV, default sys.argv[1:]); returns the exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a bad option (one line already written, status 2)
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         return args.handler(args)
     except ConfigurationError as exc:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 
 SIAD_CHOICES = {"iso": "isotensoid", "tc": "tension_cone", "none": None}
@@ -243,10 +244,14 @@ def scenario_overrides(args) -> list:
         raise UsageError(
             f"{flags}: accepted is one flight software (one of --fsw, --fsw-command, --fsw-attach)"
         )
-    if getattr(args, "fsw", None):
-        out.append(("deploy_logic.plugin", args.fsw))
+    if getattr(args, "fsw", None):  # a PATH.py:Class on the command line is relative to here
+        spec = args.fsw
+        target, sep, name = spec.rpartition(":")
+        if sep and target.endswith(".py") and not os.path.isabs(target):
+            spec = f"{os.path.abspath(target)}:{name}"
+        out.append(("deploy_logic.plugin", spec))
     if getattr(args, "fsw_command", None):
-        external = {"command": args.fsw_command}
+        external = {"command": args.fsw_command, "cwd": os.getcwd()}
         if getattr(args, "fsw_node", None):
             external["node"] = args.fsw_node
         out.append(("deploy_logic.external", external))

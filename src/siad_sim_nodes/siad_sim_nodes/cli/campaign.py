@@ -10,10 +10,11 @@ engine never imports ROS). Each graph run picks its own ROS domain, so --jobs > 
 
 from __future__ import annotations
 
+import functools
 import sys
 
 from ..errors import ConfigurationError
-from .args import add_scenario_options, positive_int, scenario_overrides
+from .args import add_run_settings, add_scenario_options, positive_int, run_settings, scenario_overrides
 
 
 def add_commands(subparsers) -> None:
@@ -46,6 +47,7 @@ def add_commands(subparsers) -> None:
     )
     campaign.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     add_scenario_options(campaign)
+    add_run_settings(campaign)
     campaign.set_defaults(handler=cmd_campaign)
 
 
@@ -65,12 +67,13 @@ def cmd_campaign(args) -> int:
         from ..graph.rosenv import ensure_ros_environment
 
         ensure_ros_environment(sys.argv[1:])
+    settings = run_settings(args)
     if args.graph:
         from ..graph.runner import run_campaign_case
 
-        runner, engine = run_campaign_case, "ros-graph"
+        runner, engine = functools.partial(run_campaign_case, settings=settings), "ros-graph"
     else:
-        runner, engine = simulate, "in-process"
+        runner, engine = functools.partial(simulate, settings=settings), "in-process"
     jobs = default_jobs() if args.jobs == 0 else args.jobs
     out = args.out or default_out_dir(args.scenario)
     progress = None if args.no_progress else ProgressBar(args.runs, f"campaign {scenario.name}")

@@ -358,12 +358,10 @@ def deploy_logic(value: Any, base_dir: Path) -> tuple[FswSpec, dict]:
 def builtin_values(params: dict, where: str) -> dict:
     out = {}
     for leaf, value in mapping(params, where, LOGIC_NAMES).items():
-        out[f"deploy_logic.{leaf}"] = schema.param(f"deploy_logic.{leaf}").check(value, prefix(where))
+        out[f"deploy_logic.{leaf}"] = schema.param(f"deploy_logic.{leaf}").check(
+            value, shown=f"{where}.{leaf}"
+        )
     return out
-
-
-def prefix(where: str) -> str:
-    return "" if where == "deploy_logic" else where.rsplit(".", 1)[0] + "."
 
 
 def build_spec(values: dict, fsw: FswSpec, name: str, index: int) -> RunSpec:
@@ -417,7 +415,12 @@ def build_spec(values: dict, fsw: FswSpec, name: str, index: int) -> RunSpec:
     )
     sensors = SensorConfig(channels["mach"], channels["alpha"], faults, dt, int(v["seed"]))
     logic = {name: v[f"deploy_logic.{name}"] for name in LOGIC_NAMES}
-    deploy = DeployLogicParameters(logic_rate_hz=v["rates.deploy_logic_hz"], physics_dt=dt, **logic)
+    try:
+        deploy = DeployLogicParameters(logic_rate_hz=v["rates.deploy_logic_hz"], physics_dt=dt, **logic)
+    except ConfigurationError as exc:  # the tick rate is a `rates` key in a scenario
+        raise ConfigurationError(
+            str(exc).replace("deploy_logic.logic_rate_hz", "rates.deploy_logic_hz")
+        ) from None
     if fsw.kind == "builtin":
         check_timing(sensors, deploy)
     return RunSpec(index, case, sensors, deploy, v["end.chute_margin_s"], {}, name, dict(values), fsw)

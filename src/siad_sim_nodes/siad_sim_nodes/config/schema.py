@@ -105,10 +105,19 @@ class Param:
             text += f", or null ({self.null_means})" if self.null_means else ", or null"
         return text
 
-    def check(self, value: Any, where: str = "") -> Any:
+    def check(self, value: Any, where: str = "", shown: str | None = None) -> Any:
         """VALUE normalized (ints to float for float parameters); ConfigurationError otherwise.
 
-        The message is `WHERE KEY=VALUE: accepted is ...` (one line, the value shown short)."""
+        The message is `WHERE KEY=VALUE: accepted is ...` (one line, the value shown short;
+        SHOWN replaces KEY where the value was given under another name)."""
+        try:
+            return self._check(value, where)
+        except ConfigurationError as exc:
+            if shown is None:
+                raise
+            raise ConfigurationError(str(exc).replace(f"{where}{self.key}=", f"{where}{shown}=", 1)) from None
+
+    def _check(self, value: Any, where: str) -> Any:
         if value is None:
             if self.nullable:
                 return None

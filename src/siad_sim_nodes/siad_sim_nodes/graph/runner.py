@@ -40,7 +40,7 @@ def truth_by_step(bag_dir: Path):
     return {k: (mach[k], *pitch[k]) for k in mach if k in pitch}
 
 
-def run_campaign_case(spec, keep_dir: str | None = None) -> RunObservation:
+def run_campaign_case(spec, keep_dir: str | None = None, settings: dict | None = None) -> RunObservation:
     import os
 
     from .orchestrator import Run, RunOptions
@@ -50,7 +50,10 @@ def run_campaign_case(spec, keep_dir: str | None = None) -> RunObservation:
     tmp = Path(keep_dir) if keep_dir else Path(tempfile.mkdtemp(prefix="siad-graph-run-"))
     try:
         summary = Run(
-            spec, RunOptions(out_dir=tmp / f"run-{spec.index:05d}", quiet=True, write_rrd=False)
+            spec,
+            RunOptions(
+                out_dir=tmp / f"run-{spec.index:05d}", quiet=True, write_rrd=False, settings=settings or {}
+            ),
         ).execute()
         out = Path(summary["bag"]).parent
         if summary["status"] != "ok":
