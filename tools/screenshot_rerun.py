@@ -424,13 +424,13 @@ def render_fallback(bag: Path, out: Path) -> Path:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from siad_sim_nodes import topics as T
-    from siad_sim_nodes.visualization.bagreader import iter_messages, open_bag
+    from siad_sim_nodes.interface import topics as T
+    from siad_sim_nodes.recording import open_bag
     from siad_sim_nodes.visualization.series import stamp_ns
 
-    bag_ = open_bag(bag)
+    bag_ = open_bag(bag, verify=True, required={T.PITCH: T.TYPES[T.PITCH]})
     t, a, e = [], [], []
-    for _topic, _lt, msg in iter_messages(bag_, [T.PITCH]):
+    for _message, msg in bag_.decoded_messages([T.PITCH]):
         t.append(stamp_ns(msg) / 1e9)
         a.append(msg.alpha_deg)
         e.append(msg.alpha_envelope_deg)

@@ -36,7 +36,7 @@ def recorded_messages(out: Path):
     topics with several (/vehicle/events, /lockstep/ack) have no defined interleaving across
     publishers, so the sort compares what each publisher sent, not the arrival order.
     """
-    from siad_sim_nodes.recording.bag import open_bag
+    from siad_sim_nodes.recording import open_bag
 
     per_topic = defaultdict(list)
     for message in open_bag(out / "bag").messages():
@@ -197,7 +197,7 @@ def wait_for_steps(out, info, steps=300, timeout=60):
 
 
 def assert_readable_recording(out):
-    from siad_sim_nodes.recording.bag import open_bag
+    from siad_sim_nodes.recording import open_bag
 
     bag = open_bag(out / "bag")
     assert bag.topics["/attitude/pitch"].message_count > 100

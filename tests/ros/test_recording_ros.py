@@ -23,8 +23,8 @@ from helpers import run_cli
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
+from siad_sim_nodes import recording as bag
 from siad_sim_nodes.interface import topics
-from siad_sim_nodes.recording import bag
 
 SYNTHETIC = r"""
 import json, math, sys, time

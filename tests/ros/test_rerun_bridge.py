@@ -31,10 +31,10 @@ def test_bridge_logs_what_it_receives(tmp_path, ros_domain):
     from test_rerun_replay import rrd_series, rrd_texts
 
     from siad_sim_nodes.interface import topics as T
+    from siad_sim_nodes.interface.messages import message_class
     from siad_sim_nodes.nodes.lockstep import qos_for
-    from siad_sim_nodes.nodes.rerun_bridge import _msg_class
+    from siad_sim_nodes.recording import open_bag
     from siad_sim_nodes.visualization import series as S
-    from siad_sim_nodes.visualization.bagreader import open_bag
 
     run = write_run_bag(tmp_path / "bag", t_end=23.0)  # deploy at 7.15 s, |alpha| > 10 deg at ~22.4 s
     live_rrd, stats = tmp_path / "live.rrd", tmp_path / "bridge.json"
@@ -64,7 +64,7 @@ def test_bridge_logs_what_it_receives(tmp_path, ros_domain):
         rclpy.init()
         node = rclpy.create_node("bag_player")
         topics = list(S.RunLogger.topics)
-        pubs = {t: node.create_publisher(_msg_class(T.TYPES[t]), t, qos_for(t)) for t in topics}
+        pubs = {t: node.create_publisher(message_class(T.TYPES[t]), t, qos_for(t)) for t in topics}
         deadline = time.monotonic() + 60
         while any(p.get_subscription_count() < 1 for p in pubs.values()):
             assert time.monotonic() < deadline, "the bridge did not subscribe to every topic"

@@ -1,6 +1,6 @@
 """Recordings without ROS: rosbag2/MCAP layout, other readers, bad input, repair, compare.
 
-Bags here are written with `recording.bag.BagWriter` (the recorder's writer) from CDR that
+Bags here are written with `recording.BagWriter` (the recorder's writer) from CDR that
 rosbags serializes, so these tests need no DDS; tests/test_recording_ros.py runs the recorder
 node itself.
 """
@@ -24,9 +24,10 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.base import Nodetype
 
+from siad_sim_nodes import recording as bag
 from siad_sim_nodes.interface import topics
-from siad_sim_nodes.recording import bag
 from siad_sim_nodes.recording.compare import ALPHA_TOLERANCE_RAD, EVENT_TIME_TOLERANCE_S
+from siad_sim_nodes.recording.definitions import interface_file
 
 STEP_NS = 10_000_000  # 0.01 s of sim time per step
 DELIMITER = "\n" + "=" * 80 + "\n"
@@ -157,11 +158,10 @@ def sha256(path):
 def test_schema_is_the_msg_text_plus_each_dependency_and_matches_the_type_hash(type_name):
     definition = bag.message_definition(type_name)
     blocks = definition.split(DELIMITER)
-    share = bag._interface_file(type_name, ".msg")
+    share = interface_file(type_name, ".msg")
     assert blocks[0] == share.read_text()
     assert blocks[1:] == [
-        "MSG: builtin_interfaces/Time\n"
-        + bag._interface_file("builtin_interfaces/msg/Time", ".msg").read_text()
+        "MSG: builtin_interfaces/Time\n" + interface_file("builtin_interfaces/msg/Time", ".msg").read_text()
     ]
     # the full text determines the RIHS01 hash that rosidl generated for the type
     typestore = get_typestore(Stores.EMPTY)

@@ -5,7 +5,8 @@ node and parameter, or path) and what is accepted, so that the command line prin
 one line without a traceback. The exit status follows the class:
 
 - ConfigurationError and its subclasses: bad input, exit status 2;
-- IntegrationError, FlightSoftwareError and other SiadSimError: a failure of a run, exit 1.
+- IntegrationError, FlightSoftwareError, RecordingError and other SiadSimError: a failure of
+  a run, exit 1.
 
 This module imports nothing from the rest of the package, so every layer (the physics
 core included) can use it.
@@ -34,6 +35,10 @@ class BagError(ConfigurationError):
 
 class ParameterError(ConfigurationError):
     """A ROS node parameter is missing, of the wrong type or out of range (node exit 2)."""
+
+
+class RecordingError(SiadSimError):
+    """A recording cannot be written (disk full, I/O error); what was written is kept (exit 1)."""
 
 
 class IntegrationError(SiadSimError, RuntimeError):

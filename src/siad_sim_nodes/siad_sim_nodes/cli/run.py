@@ -72,7 +72,7 @@ def recorded_run_spec(bag_path):
 
 def replay_differences(recorded_bag, replay_out):
     """Differences between the recorded deploy commands and the replayed deploy logic's."""
-    from ..recording.bag import open_bag
+    from ..recording import open_bag
 
     bag = open_bag(recorded_bag)
     names = {1: "SIAD_DEPLOY", 2: "PARACHUTE_DEPLOY"}
@@ -117,9 +117,10 @@ def cmd_run(args) -> int:
     from pathlib import Path
 
     if args.replay_sensors:
-        from ..recording.bag import open_bag
+        from ..recording import open_bag
 
-        open_bag(args.replay_sensors)  # a clear exit-2 error for a bad recording, before starting
+        # a clear exit-2 error for a bad or damaged recording, before anything starts
+        open_bag(args.replay_sensors, verify=True)
         spec = load_run_spec(args.scenario) if args.scenario else recorded_run_spec(args.replay_sensors)
     else:
         spec = load_run_spec(args.scenario, None if args.siad is None else SIAD_CHOICES[args.siad], args.rate)

@@ -21,7 +21,6 @@ There is no `ros2 launch` here, so this module does its job:
 from __future__ import annotations
 
 import ctypes
-import fcntl
 import json
 import os
 import signal
@@ -33,8 +32,9 @@ from pathlib import Path
 
 import yaml
 
-from ..errors import ConfigurationError, SiadSimError
+from ..errors import ConfigurationError
 from ..interface import topics
+from .domains import DomainLock
 
 SIM_NODES = ("clock", "trajectory", "aero", "attitude", "sensors")
 NODE_NAMES = {
@@ -71,9 +71,6 @@ REPLAY_SUBSCRIBERS = {
     topics.VEHICLE_EVENTS: ("supervisor",),
     topics.STEP_ACK: ("clock",),
 }
-DOMAIN_RANGE = range(50, 102)
-"""Domains of automatic runs. ROS 2 advises 0-101 on Linux (higher ids map to UDP ports in the
-ephemeral range); 1-49 are left to tests and users that pin a domain (--ros-domain)."""
 
 
 @dataclass
@@ -245,37 +242,6 @@ class Supervisor:
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
-
-
-class DomainLock:
-    """Holds a ROS domain id for this run: one lock file per domain under /tmp."""
-
-    def __init__(self, wanted: int | None = None):
-        directory = Path("/tmp/siad-sim-domains")
-        directory.mkdir(exist_ok=True)
-        start = os.getpid() % len(DOMAIN_RANGE)
-        candidates = (
-            [wanted]
-            if wanted is not None
-            else [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
-        )
-        for domain in candidates:
-            handle = open(directory / f"{domain}.lock", "w")
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                handle.close()
-                continue
-            self.domain, self._handle = domain, handle
-            return
-        if wanted is not None:
-            raise ConfigurationError(
-                f"--ros-domain {wanted}: another siad-sim run holds it; accepted is a free domain id"
-            )
-        raise SiadSimError(f"no free ROS domain in {DOMAIN_RANGE.start}-{DOMAIN_RANGE.stop - 1}")
-
-    def release(self):
-        self._handle.close()
 
 
 def _die_with_parent():

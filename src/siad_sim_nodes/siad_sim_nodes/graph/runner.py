@@ -12,30 +12,28 @@ from __future__ import annotations
 
 import json
 import shutil
-import struct
 import tempfile
 from pathlib import Path
 
 from ..campaign.engine import RunObservation, observation_from_records
-from ..interface import topics
+from ..interface import layouts, topics
 
-# Fixed CDR layouts after the 4-byte header and the 8-byte stamp (msgs/README.md):
-_TRAJECTORY = struct.Struct("<Qdd")  # step, time, mach
-_PITCH = struct.Struct("<Qdddd")  # step, alpha, alpha_dot, alpha_deg, alpha_envelope
+_TRAJECTORY = layouts.TRAJECTORY_STATE.reader("step", "mach")
+_PITCH = layouts.PITCH_STATE.reader("step", "alpha", "alpha_envelope")
 
 
 def truth_by_step(bag_dir: Path):
     """{step: (true Mach, alpha rad, alpha envelope rad)} from a recording."""
-    from ..recording.bag import open_bag
+    from ..recording import open_bag
 
     bag = open_bag(bag_dir)
     mach, pitch = {}, {}
-    for message in bag.messages([topics.TRAJECTORY, topics.PITCH]):
+    for message, values in bag.fields({topics.TRAJECTORY: _TRAJECTORY, topics.PITCH: _PITCH}):
         if message.topic == topics.TRAJECTORY:
-            step, _time, value = _TRAJECTORY.unpack_from(message.data, 12)
+            step, value = values
             mach[step] = value
         else:
-            step, alpha, _rate, _deg, envelope = _PITCH.unpack_from(message.data, 12)
+            step, alpha, envelope = values
             pitch[step] = (alpha, envelope)
     return {k: (mach[k], *pitch[k]) for k in mach if k in pitch}
 

@@ -4,12 +4,11 @@ from __future__ import annotations
 
 import json
 import math
-import struct
 from pathlib import Path
 
 import numpy as np
 
-from ..interface import topics
+from ..interface import layouts, topics
 
 EVENT_NAMES = {
     1: "SIAD_INFLATION_START",
@@ -19,16 +18,15 @@ EVENT_NAMES = {
     5: "ALPHA_LIMIT_EXCEEDED",
 }
 COMMAND_NAMES = {1: "SIAD_DEPLOY", 2: "PARACHUTE_DEPLOY"}
-_PITCH = struct.Struct("<iIQdd")  # stamp.sec, stamp.nanosec, step, alpha, alpha_dot (after CDR header)
+_PITCH = layouts.PITCH_STATE.reader("stamp.sec", "stamp.nanosec", "alpha")
 
 
 def pitch_history(bag_dir: Path):
-    """(time s, alpha rad) arrays of /attitude/pitch from a recording (fixed CDR layout)."""
-    from ..recording.bag import open_bag
+    """(time s, alpha rad) arrays of /attitude/pitch from a recording (CDR layouts.PITCH_STATE)."""
+    from ..recording import open_bag
 
     times, alphas = [], []
-    for message in open_bag(bag_dir).messages([topics.PITCH]):
-        sec, nsec, _step, alpha, _rate = _PITCH.unpack_from(message.data, 4)
+    for _message, (sec, nsec, alpha) in open_bag(bag_dir).fields({topics.PITCH: _PITCH}):
         times.append(sec + nsec * 1e-9)
         alphas.append(alpha)
     order = np.argsort(times, kind="stable")
@@ -55,7 +53,7 @@ def build_summary(
     recorded, recording_error = {}, None
     alpha_t = alpha_v = None
     try:
-        from ..recording.bag import open_bag
+        from ..recording import open_bag
 
         bag = open_bag(bag_dir)
         recorded = {t: info.message_count for t, info in bag.topics.items()}

@@ -45,9 +45,9 @@ class ClockNode(LockstepNode):
         self.clock_pub = self.make_publisher(ClockMsg, topics.CLOCK)
         self.event_pub = self.make_publisher(VehicleEvent, topics.VEHICLE_EVENTS)
         self.subscribe(StepAck, topics.STEP_ACK, self.on_ack)
-        for topic, (node, has_next) in ACK_TOPICS.items():
+        for topic, (node, _has_next) in ACK_TOPICS.items():
             if node in self.participants:
-                self.subscribe(None, topic, self._data_ack(node, has_next), raw=True)
+                self.subscribe(None, topic, self._data_ack(node, topic), raw=True)
         self.ready = set()
         self.due = {name: 0 for name in self.participants}
         self.pending: dict[str, dict[int, int]] = {name: {} for name in self.participants}
@@ -63,9 +63,9 @@ class ClockNode(LockstepNode):
         self.run_wall = 0.0
         self.create_timer(0.1, self.guarded(self.watchdog), clock=self._steady)
 
-    def _data_ack(self, node: str, has_next: bool):
+    def _data_ack(self, node: str, topic: str):
         def on_data(data: bytes):
-            step, next_step = ack_from_cdr(data, has_next)
+            step, next_step = ack_from_cdr(topic, data)
             self.pending[node][step] = next_step
             self.try_advance()
 

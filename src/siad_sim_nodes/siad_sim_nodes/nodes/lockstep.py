@@ -27,7 +27,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import struct
 import sys
 import time
 from collections import Counter
@@ -39,7 +38,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from siad_msgs.msg import StepAck
 
 from ..errors import ParameterError
-from ..interface import topics
+from ..interface import layouts, topics
+from ..interface.messages import message_class
 
 READY_STEP = 2**64 - 1
 """StepAck.step value meaning: this node is connected and ready for step 0."""
@@ -51,17 +51,20 @@ ACK_TOPICS = {
     topics.AIR_DATA: ("siad_sensors", True),
     topics.DEPLOY_STATUS: ("siad_deploy_logic", True),
 }
-_STEP_FIELDS = struct.Struct("<QQ")  # step, next_step at CDR offset 12 (after header and stamp)
+_ACK_READERS = {
+    topic: layouts.LAYOUTS[topics.TYPES[topic]].reader(*(("step", "next_step") if has_next else ("step",)))
+    for topic, (_node, has_next) in ACK_TOPICS.items()
+}
 
 
-def ack_from_cdr(data: bytes, has_next: bool) -> tuple[int, int]:
-    """(step, next_step) of a message whose fields start with stamp, step[, next_step].
+def ack_from_cdr(topic: str, data: bytes) -> tuple[int, int]:
+    """(step, next_step) of a message on an ACK_TOPICS topic, read from its CDR bytes.
 
-    CDR: 4-byte encapsulation header, builtin_interfaces/Time (8 bytes), then the
-    8-byte-aligned uint64 step at byte 12 and, where present, next_step at 20.
+    The fields are read at the offsets of interface.layouts; a type without a next_step field
+    acknowledges one step (next_step = step + 1). ValueError if DATA is too short.
     """
-    step, following = _STEP_FIELDS.unpack_from(data, 12)  # every such message is longer
-    return (step, following) if has_next else (step, step + 1)
+    values = _ACK_READERS[topic].read(data)
+    return (values[0], values[1]) if len(values) == 2 else (values[0], values[0] + 1)
 
 
 class NodeFault(RuntimeError):
@@ -95,14 +98,6 @@ def to_stamp(seconds: float) -> TimeMsg:
 
 def from_stamp(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
-
-
-def message_class(type_name: str):
-    """The Python class of 'pkg/msg/Type'."""
-    import importlib
-
-    package, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
 def step_of(seconds: float, dt: float) -> int:

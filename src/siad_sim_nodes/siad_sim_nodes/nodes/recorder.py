@@ -17,7 +17,7 @@ Offered QoS: when a topic's first message arrives, the profiles its publishers o
 from the ROS graph (`get_publishers_info_by_topic`; DDS reports history `unknown`, depth 0) and
 written into the topic's MCAP channel and metadata.yaml. Topics without messages get them from
 the status ticks (empty if no publisher was ever seen). Type hashes (RIHS01) come from the
-installed interface packages (see recording.bag); they equal what publishers report as
+installed interface packages (see recording.definitions); they equal what publishers report as
 `topic_type_hash`, and a mismatch is logged as a warning.
 
 Flush bound: a message received at wall time t is in the file, inside a complete, CRC-checked
@@ -39,6 +39,12 @@ about 3000 messages/s.
 Stop: SIGINT or SIGTERM. The node then takes whatever is still queued (until no message came for
 DRAIN_QUIET_S, at most DRAIN_MAX_S), finishes the MCAP (summary) and writes metadata.yaml.
 Orchestrators should wait until RecorderStatus shows the counts they published, then signal.
+
+Disk full (or any failed write): the writer cuts the MCAP back to its last complete chunk
+(recording.writer), the node stops recording at once and the process exits with status
+EXIT_WRITE_FAILED after one line on stderr, `siad_recorder: error: BAG: cannot write the
+recording (No space left on device) ...`, which names the bag and says to free space and run
+`siad-sim bag repair`; the bag then holds everything flushed before.
 """
 
 from __future__ import annotations
@@ -58,10 +64,13 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from ..errors import ConfigurationError
+from ..errors import ConfigurationError, RecordingError
 from ..interface import topics
-from ..recording.bag import BagWriter, qos_dict, stamp_ns
-from .lockstep import message_class, qos_for
+from ..interface.layouts import stamp_ns
+from ..interface.messages import message_class
+from ..recording.metadata import qos_dict
+from ..recording.writer import BagWriter
+from .lockstep import qos_for
 
 STATUS_PERIOD_S = 0.2
 """Wall seconds between RecorderStatus messages."""
@@ -71,6 +80,8 @@ DRAIN_MAX_S = 2.0
 """After a stop signal: finish after this long at the latest (wall s)."""
 MAX_FLUSH_INTERVAL_S = 60.0
 """Largest accepted flush_interval_s (wall s)."""
+EXIT_WRITE_FAILED = 1
+"""Exit status when the recording could not be written (disk full, I/O error)."""
 
 STATUS_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
@@ -146,6 +157,8 @@ class RecorderNode(Node):
         for topic in recorded:
             self._writer.declare_topic(topic, topics.TYPES[topic])
         self._topics = recorded
+        self.failure: RecordingError | None = None
+        """Set when a write failed; the node then records nothing more."""
         self._clock_ns = 0
         self._hash_checked: set[str] = set()
         for topic in recorded:
@@ -176,14 +189,19 @@ class RecorderNode(Node):
         is_clock = topic == topics.CLOCK
 
         def on_message(data: bytes) -> None:
+            if self.failure is not None:
+                return
             stamp = stamp_ns(data)
             if is_clock:
                 self._clock_ns = stamp
             if not writer.has_channel(topic):
                 self._capture_offered_qos(topic)
-            writer.write(topic, self._clock_ns, stamp, data)
-            if time.time() - writer.last_flush_wall_time >= self._flush_interval_s:
-                writer.flush()
+            try:
+                writer.write(topic, self._clock_ns, stamp, data)
+                if time.time() - writer.last_flush_wall_time >= self._flush_interval_s:
+                    writer.flush()
+            except RecordingError as exc:
+                self.failure = exc
 
         return on_message
 
@@ -204,8 +222,14 @@ class RecorderNode(Node):
             )
 
     def _tick(self) -> None:
+        if self.failure is not None:
+            return
         if time.time() - self._writer.last_flush_wall_time >= self._flush_interval_s:
-            self._writer.flush()
+            try:
+                self._writer.flush()
+            except RecordingError as exc:
+                self.failure = exc
+                return
         for topic in self._topics:
             if not self._writer.has_channel(topic) and not self._writer.has_offered_qos(topic):
                 self._capture_offered_qos(topic)
@@ -231,10 +255,14 @@ class RecorderNode(Node):
                 seen, last_change = self.received, time.monotonic()
 
     def close(self) -> None:
-        """Finish the MCAP and write metadata.yaml (idempotent)."""
-        if self._writer.closed:
+        """Finish the MCAP and write metadata.yaml (idempotent; nothing after a failed write)."""
+        if self._writer.closed or self.failure is not None:
             return
-        path = self._writer.close()
+        try:
+            path = self._writer.close()
+        except RecordingError as exc:
+            self.failure = exc
+            return
         self.publish_status()
         self.get_logger().info(f"wrote {path}: {self.received} messages")
 
@@ -252,11 +280,19 @@ def main(args=None) -> int:
         except ConfigurationError as exc:
             sys.stderr.write(f"siad_recorder: error: {exc}\n")
             return 2
+        except RecordingError as exc:  # the disk is full before the first byte
+            sys.stderr.write(f"siad_recorder: error: {exc}\n")
+            return EXIT_WRITE_FAILED
         executor = EventsExecutor()
         executor.add_node(node)
-        while not stop.is_set():
+        while not stop.is_set() and node.failure is None:
             executor.spin_once(timeout_sec=0.1)
-        node.drain(executor)
+        if node.failure is None:
+            node.drain(executor)
+            node.close()
+        if node.failure is not None:
+            sys.stderr.write(f"siad_recorder: error: {node.failure}\n")
+            return EXIT_WRITE_FAILED
         return 0
     finally:
         if node is not None:

@@ -31,7 +31,6 @@ Exit status: 0 on shutdown (SIGINT/SIGTERM), 2 on a bad parameter, 1 on an unexp
 
 from __future__ import annotations
 
-import importlib
 import json
 import os
 import sys
@@ -40,14 +39,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from ..interface import topics
+from ..interface.messages import message_class
 from .lockstep import ParameterError, declare, finite, qos_for
 
 NODE_NAME = "siad_rerun_bridge"
-
-
-def _msg_class(type_name: str):
-    package, _, name = type_name.partition("/msg/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
 class RerunBridgeNode(Node):
@@ -89,7 +84,7 @@ class RerunBridgeNode(Node):
         self._subscriptions_by_topic = {}
         for topic in self.live.topics:
             self._subscriptions_by_topic[topic] = self.create_subscription(
-                _msg_class(topics.TYPES[topic]), topic, self._callback(topic), qos_for(topic)
+                message_class(topics.TYPES[topic]), topic, self._callback(topic), qos_for(topic)
             )
         # flush on the wall clock too, so that the viewer is current when the run pauses or ends
         self.create_timer(period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))

@@ -9,29 +9,29 @@ StepAck. After the last recorded step it asks the clock to end the run.
 
 from __future__ import annotations
 
-import struct
-
 from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import AirData
 
 from ..errors import ConfigurationError
-from ..interface import topics
+from ..interface import layouts, topics
 from .lockstep import LockstepNode, ParameterError, declare, from_stamp, run_nodes, step_of
 
-_STEP = struct.Struct("<Q")
+_AIR_DATA_STEP = layouts.AIR_DATA.reader("step")
+_CLOCK_STAMP = layouts.CLOCK.reader("clock.sec", "clock.nanosec")
 
 
 def recorded_air_data(bag_path):
-    """({step: AirData CDR bytes}, last recorded clock step) of a recording."""
-    from ..recording.bag import open_bag
+    """({step: AirData CDR bytes}, last recorded /clock time in ns) of a recording."""
+    from ..recording import open_bag
 
-    bag = open_bag(bag_path)
+    bag = open_bag(bag_path, verify=True)
     samples, last = {}, 0
-    for message in bag.messages([topics.AIR_DATA, topics.CLOCK]):
+    for message, values in bag.fields({topics.AIR_DATA: _AIR_DATA_STEP, topics.CLOCK: _CLOCK_STAMP}):
         if message.topic == topics.AIR_DATA:
-            samples[_STEP.unpack_from(message.data, 12)[0]] = bytes(message.data)
+            samples[values[0]] = bytes(message.data)
         else:
-            last = max(last, message.publish_time)
+            sec, nanosec = values
+            last = max(last, sec * 1_000_000_000 + nanosec)
     return samples, last
 
 

@@ -1,7 +1,8 @@
 """Compare two recorded runs: their events and their alpha histories.
 
 A run is a recording (rosbag2 folder or .mcap) or a run folder holding one (see
-`bag.open_bag`). Decoding uses the recorded `ros2msg` schemas (mcap_ros2), so no ROS is needed.
+`reader.open_bag`); both are verified chunk by chunk before anything is compared. Decoding uses
+the recorded `ros2msg` schemas (mcap_ros2), so no ROS is needed.
 
 What is compared:
 - Events, stream by stream and in order: `VehicleEvent` on /vehicle/events (kind, step,
@@ -28,7 +29,7 @@ import re
 from dataclasses import dataclass, field
 
 from ..interface import topics
-from .bag import BagReader, open_bag
+from .reader import BagReader, open_bag
 
 ALPHA_TOLERANCE_RAD = 1e-9
 """Largest |alpha_a - alpha_b| at one step for runs to count as equal, rad."""
@@ -177,8 +178,7 @@ def _events(reader: BagReader) -> dict[str, list[Event]]:
     out: dict[str, list[Event]] = {topics.VEHICLE_EVENTS: [], topics.DEPLOY_COMMAND: []}
     present = [t for t in out if reader.topics.get(t) and reader.topics[t].message_count]
     names = {t: _constants(reader, topics.TYPES[t]) for t in present}
-    for message in reader.messages(present):
-        decoded = reader.decode(message)
+    for message, decoded in reader.decoded_messages(present):
         if message.topic == topics.VEHICLE_EVENTS:
             code, text = decoded.event, decoded.detail
         else:
@@ -201,8 +201,7 @@ def _alpha(reader: BagReader) -> dict[int, tuple[float, float]]:
     info = reader.topics.get(topics.PITCH)
     if info is None or not info.message_count:
         return history
-    for message in reader.messages([topics.PITCH]):
-        decoded = reader.decode(message)
+    for message, decoded in reader.decoded_messages([topics.PITCH]):
         history[int(decoded.step)] = (message.publish_time / 1e9, float(decoded.alpha))
     return history
 
@@ -218,7 +217,7 @@ def _abs_difference(a: float, b: float) -> float:
 
 def compare_runs(run_a: str, run_b: str) -> Comparison:
     """Compare two runs (paths); raises BagError if either is not a readable recording."""
-    reader_a, reader_b = open_bag(run_a), open_bag(run_b)
+    reader_a, reader_b = open_bag(run_a, verify=True), open_bag(run_b, verify=True)
     events_a, events_b = _events(reader_a), _events(reader_b)
     result = Comparison(
         str(reader_a.path),

@@ -23,8 +23,10 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+from ..errors import BagError
 from ..interface import topics
-from .bag import BagError, BagReader, type_description_hash
+from .definitions import type_description_hash
+from .reader import BagReader
 
 DEFAULT_EXCLUDED = (topics.CLOCK, topics.STEP_ACK)
 """Recorded topics not played unless asked for (sim time on /clock is always played, see above;
@@ -80,8 +82,16 @@ def check_definitions(reader: BagReader, chosen: list[str]) -> None:
             )
 
 
-def play(reader: BagReader, chosen: list[str], rate: float, wait_s: float, progress=None) -> PlayReport:
-    """Publish CHOSEN topics of READER at RATE x real time (0: as fast as possible).
+def play(
+    reader: BagReader,
+    chosen: list[str],
+    rate: float,
+    wait_s: float,
+    progress=None,
+    domain_id: int | None = None,
+) -> PlayReport:
+    """Publish CHOSEN topics of READER at RATE x real time (0: as fast as possible), in ROS
+    domain DOMAIN_ID (None: $ROS_DOMAIN_ID). The caller holds the domain's lock (graph.domains).
 
     Waits up to WAIT_S wall seconds for every publisher (and /clock) to match a subscriber
     before starting; topics still unmatched then are listed in the report and played anyway.
@@ -91,12 +101,13 @@ def play(reader: BagReader, chosen: list[str], rate: float, wait_s: float, progr
     from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
 
-    from ..nodes.lockstep import message_class, qos_for
+    from ..interface.messages import message_class
+    from ..nodes.lockstep import qos_for
 
     report = PlayReport(counts={t: 0 for t in chosen})
     total = sum(reader.topics[t].message_count for t in chosen)
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, domain_id=domain_id)
     try:
         node = rclpy.create_node("siad_play", context=context)
         clock_pub = node.create_publisher(Clock, topics.CLOCK, qos_for(topics.CLOCK))

@@ -15,9 +15,9 @@ def __getattr__(name):  # lazy: `import siad_sim_nodes.visualization` stays chea
 
         return getattr(replay, name)
     if name in ("BagError", "open_bag"):
-        from . import bagreader
+        from .. import recording
 
-        return getattr(bagreader, name)
+        return getattr(recording, name)
     if name == "default_blueprint":
         from .blueprint import default_blueprint
 

@@ -28,9 +28,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import quote
 
-from ..errors import ConfigurationError, SiadSimError
+from ..errors import BagError, ConfigurationError, SiadSimError
+from ..interface import topics as T
+from ..recording import BagReader, TypestoreDecoderFactory, open_bag
 from . import series as S
-from .bagreader import Bag, BagError, iter_messages, open_bag
 from .blueprint import default_blueprint
 
 DEFAULT_WEB_PORT = 9090
@@ -77,7 +78,7 @@ def web_viewer_url(web_port: int, grpc_port: int, host: str = LOCALHOST) -> str:
     return f"http://{host}:{web_port}/?url={quote(proxy, safe='')}"
 
 
-def _alpha_limit(bag: Bag, alpha_limit_deg) -> float:
+def _alpha_limit(bag: BagReader, alpha_limit_deg) -> float:
     value = alpha_limit_deg if alpha_limit_deg is not None else bag.custom_data.get("alpha_limit_deg")
     if value is None:
         return S.DEFAULT_ALPHA_LIMIT_DEG
@@ -90,7 +91,7 @@ def _alpha_limit(bag: Bag, alpha_limit_deg) -> float:
     return value
 
 
-def log_bag(bag: Bag, rec, *, alpha_limit_deg: float = S.DEFAULT_ALPHA_LIMIT_DEG) -> dict:
+def log_bag(bag: BagReader, rec, *, alpha_limit_deg: float = S.DEFAULT_ALPHA_LIMIT_DEG) -> dict:
     """Log every message of `bag` that this project plots to the recording stream `rec`."""
     import rerun as rr
 
@@ -100,7 +101,8 @@ def log_bag(bag: Bag, rec, *, alpha_limit_deg: float = S.DEFAULT_ALPHA_LIMIT_DEG
     # the static chunks always come first and the file's chunk order never depends on timing
     rec.flush(timeout_sec=60.0)
     logger = S.RunLogger(alpha_limit_deg)
-    for topic, _log_time, msg in iter_messages(bag, S.RunLogger.topics):
+    for message, msg in bag.decoded_messages(S.RunLogger.topics):
+        topic = message.topic
         try:
             logger.add(topic, msg)
         except (AttributeError, TypeError, ValueError) as exc:
@@ -150,7 +152,12 @@ def replay_bag(
     if sum(bool(x) for x in (spawn, connect, web)) > 1:
         raise ConfigurationError("choose at most one of spawn, connect and web")
     connect_url = grpc_url(connect) if connect else None
-    bag = open_bag(bag_path)
+    bag = open_bag(
+        bag_path,
+        verify=True,
+        required={T.PITCH: T.TYPES[T.PITCH]},
+        decoder_factories=[TypestoreDecoderFactory()],
+    )
     limit = _alpha_limit(bag, alpha_limit_deg)
     rrd = Path(rrd_path) if rrd_path is not None else None
     if rrd is not None:
