@@ -10,7 +10,10 @@ vehicle events follow the core's deploy time, inflation and alpha-limit crossing
     from bagfactory import write_run_bag
     run = write_run_bag(tmp_path / "bag")   # FixtureRun: path, expected counts and values
 
-Also: `write_foreign_bag` (a bag of another project), `write_truncated_bag` (MCAP cut short).
+Also: `write_foreign_bag` (a bag of another project), `write_truncated_bag` (MCAP cut short),
+`write_synthetic_run` (a short synthetic run written by the recorder's own BagWriter, for the
+recording tests: values are functions of the step, so a test can say what each message holds)
+and `siad_sim` (the command line in-process, with its exit status and output).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from rosbags.typesys.base import Nodetype
 
 ROOT = Path(__file__).resolve().parents[1]
 MSG_DIRS = (ROOT / "ros_ws" / "install" / "siad_msgs" / "share" / "siad_msgs" / "msg", ROOT / "msgs" / "msg")
@@ -440,3 +444,160 @@ def write_truncated_bag(source: Path, path, *, keep_fraction: float = 0.5) -> Pa
     data = mcap.read_bytes()
     mcap.write_bytes(data[: int(len(data) * keep_fraction)])
     return path
+
+
+# --- synthetic runs through the recorder's own writer ----------------------------------------------
+
+STEP_NS = 10_000_000  # 0.01 s of sim time per step
+
+
+def recorded_typestore():
+    """A rosbags typestore of every recorded type, built from the installed definitions."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from siad_sim_nodes.interface import topics
+    from siad_sim_nodes.recording import message_definition
+
+    typestore = get_typestore(Stores.EMPTY)
+    for type_name in set(topics.TYPES.values()):
+        typestore.register(get_types_from_msg(message_definition(type_name), type_name))
+    return typestore
+
+
+def synthetic_message(store, type_name, **values):
+    """A rosbags message of TYPE_NAME: VALUES, zero defaults for every other field."""
+    fields = {}
+    for name, (node, detail) in store.fielddefs[type_name][1]:
+        if name in values:
+            fields[name] = values[name]
+        elif node == Nodetype.NAME:
+            fields[name] = synthetic_message(store, detail)
+        elif node == Nodetype.BASE:
+            fields[name] = "" if detail[0] == "string" else False if detail[0] == "bool" else 0
+        else:
+            fields[name] = np.array([], dtype=np.float64)
+    return store.types[type_name](**fields)
+
+
+def synthetic_cdr(store, type_name, stamp_ns, **values):
+    """CDR bytes of a message whose leading Time is STAMP_NS."""
+    from siad_sim_nodes.interface import topics
+
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    time = synthetic_message(store, "builtin_interfaces/msg/Time", sec=sec, nanosec=nanosec)
+    key = "clock" if type_name == topics.TYPES[topics.CLOCK] else "stamp"
+    return bytes(store.serialize_cdr(synthetic_message(store, type_name, **{key: time}, **values), type_name))
+
+
+def alpha_of(step):
+    return 0.1 * math.sin(0.05 * step)
+
+
+def write_synthetic_run(
+    folder,
+    store,
+    steps=200,
+    *,
+    alpha=alpha_of,
+    events=((50, 1), (120, 2)),
+    event_time_shift=0.0,
+    commands=((40, 1),),
+    flush_every=None,
+):
+    """A synthetic run with BagWriter: /clock, pitch, aero (damping array), events, commands.
+
+    Returns {topic: count}. FLUSH_EVERY: flush a chunk every that many steps.
+    """
+    from siad_sim_nodes.interface import topics
+    from siad_sim_nodes.recording import BagWriter
+
+    writer = BagWriter(folder)
+    for topic in (topics.CLOCK, topics.AERO, topics.PITCH, topics.VEHICLE_EVENTS, topics.DEPLOY_COMMAND):
+        writer.declare_topic(topic, topics.TYPES[topic])
+    for step in range(1, steps + 1):
+        t = step * STEP_NS
+        writer.write(topics.CLOCK, t, t, synthetic_cdr(store, topics.TYPES[topics.CLOCK], t))
+        writer.write(
+            topics.AERO,
+            t,
+            t,
+            synthetic_cdr(
+                store,
+                topics.TYPES[topics.AERO],
+                t,
+                step=step,
+                siad_type="isotensoid",
+                cmq=-0.01 * step,
+                damping_cmq=np.arange(step % 4, dtype=np.float64),
+            ),
+        )
+        writer.write(
+            topics.PITCH,
+            t,
+            t,
+            synthetic_cdr(store, topics.TYPES[topics.PITCH], t, step=step, alpha=alpha(step)),
+        )
+        for at, kind in events:
+            if at == step:
+                writer.write(
+                    topics.VEHICLE_EVENTS,
+                    t,
+                    t,
+                    synthetic_cdr(
+                        store,
+                        topics.TYPES[topics.VEHICLE_EVENTS],
+                        t,
+                        step=step,
+                        event=kind,
+                        detail=f"event {kind}",
+                        sim_time=step * 0.01 + 0.004 + event_time_shift,
+                        sensed_mach=math.nan,
+                    ),
+                )
+        for at, command in commands:
+            if at == step:
+                writer.write(
+                    topics.DEPLOY_COMMAND,
+                    t,
+                    t,
+                    synthetic_cdr(
+                        store,
+                        topics.TYPES[topics.DEPLOY_COMMAND],
+                        t,
+                        step=step,
+                        command=command,
+                        reason="test",
+                        sim_time=step * 0.01,
+                    ),
+                )
+        if flush_every and step % flush_every == 0:
+            writer.flush()
+    counts = writer.counts
+    writer.close()
+    return counts
+
+
+@dataclass
+class CommandResult:
+    """Exit status and output of one in-process `siad-sim` command."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def siad_sim(capsys, *args, check: bool = False) -> CommandResult:
+    """`siad-sim ARGS...` in this process (siad_sim_nodes.cli.main), its output taken from CAPSYS.
+
+    CHECK: fail unless the exit status is 0."""
+    from siad_sim_nodes.cli import main
+
+    capsys.readouterr()
+    try:
+        code = main([str(a) for a in args])
+    except SystemExit as exc:  # argparse errors
+        code = exc.code if isinstance(exc.code, int) else 1
+    out, err = capsys.readouterr()
+    if check and code != 0:
+        raise AssertionError(f"siad-sim {' '.join(map(str, args))} exited {code}:\n{out}\n{err}")
+    return CommandResult(code, out, err)

@@ -110,7 +110,9 @@ def test_every_field_reads_back_from_rosbags_cdr_in_both_byte_orders(type_name, 
     store.register(get_types_from_msg(message_definition(type_name), type_name))
     layout = layouts.LAYOUTS[type_name]
     values = distinct_values(layout)
-    data = bytes(store.serialize_cdr(rosbags_message(store, type_name, values), type_name, little_endian=little_endian))
+    data = bytes(
+        store.serialize_cdr(rosbags_message(store, type_name, values), type_name, little_endian=little_endian)
+    )
     expected = expected_fields(layout, values)
     assert layout.reader(*layout.fields).read(data) == tuple(expected[n] for n in layout.fields)
 

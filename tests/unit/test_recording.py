@@ -1,8 +1,9 @@
 """Recordings without ROS: rosbag2/MCAP layout, other readers, bad input, repair, compare.
 
 Bags here are written with `recording.BagWriter` (the recorder's writer) from CDR that
-rosbags serializes, so these tests need no DDS; tests/test_recording_ros.py runs the recorder
-node itself.
+rosbags serializes, so these tests need no DDS; the command line runs in-process
+(siad_sim_nodes.cli.main). tests/ros/test_recording_ros.py runs the recorder node itself;
+test_recording_fuzz.py throws damaged bytes at every command.
 """
 
 from __future__ import annotations
@@ -14,137 +15,28 @@ import shutil
 import struct
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
-from helpers import run_cli
+from bagfactory import STEP_NS, alpha_of, recorded_typestore, siad_sim
+from bagfactory import synthetic_cdr as cdr
+from bagfactory import synthetic_message as make
+from bagfactory import write_synthetic_run as write_run
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-from rosbags.typesys.base import Nodetype
 
 from siad_sim_nodes import recording as bag
 from siad_sim_nodes.interface import topics
 from siad_sim_nodes.recording.compare import ALPHA_TOLERANCE_RAD, EVENT_TIME_TOLERANCE_S
 from siad_sim_nodes.recording.definitions import interface_file
 
-STEP_NS = 10_000_000  # 0.01 s of sim time per step
 DELIMITER = "\n" + "=" * 80 + "\n"
 
 
 @pytest.fixture(scope="module")
 def store():
-    """A rosbags typestore of every recorded type, built from the installed definitions."""
-    typestore = get_typestore(Stores.EMPTY)
-    for type_name in set(topics.TYPES.values()):
-        typestore.register(get_types_from_msg(bag.message_definition(type_name), type_name))
-    return typestore
-
-
-def make(store, type_name, **values):
-    """A rosbags message of TYPE_NAME: VALUES, zero defaults for every other field."""
-    fields = {}
-    for name, (node, detail) in store.fielddefs[type_name][1]:
-        if name in values:
-            fields[name] = values[name]
-        elif node == Nodetype.NAME:
-            fields[name] = make(store, detail)
-        elif node == Nodetype.BASE:
-            fields[name] = "" if detail[0] == "string" else False if detail[0] == "bool" else 0
-        else:
-            fields[name] = np.array([], dtype=np.float64)
-    return store.types[type_name](**fields)
-
-
-def cdr(store, type_name, stamp_ns, **values):
-    """CDR bytes of a message whose leading Time is STAMP_NS."""
-    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-    time = make(store, "builtin_interfaces/msg/Time", sec=sec, nanosec=nanosec)
-    key = "clock" if type_name == topics.TYPES[topics.CLOCK] else "stamp"
-    return bytes(store.serialize_cdr(make(store, type_name, **{key: time}, **values), type_name))
-
-
-def alpha_of(step):
-    return 0.1 * math.sin(0.05 * step)
-
-
-def write_run(
-    folder,
-    store,
-    steps=200,
-    *,
-    alpha=alpha_of,
-    events=((50, 1), (120, 2)),
-    event_time_shift=0.0,
-    commands=((40, 1),),
-    flush_every=None,
-):
-    """A synthetic run with BagWriter: /clock, pitch, aero (damping array), events, commands.
-
-    Returns {topic: count}. FLUSH_EVERY: flush a chunk every that many steps.
-    """
-    writer = bag.BagWriter(folder)
-    for topic in (topics.CLOCK, topics.AERO, topics.PITCH, topics.VEHICLE_EVENTS, topics.DEPLOY_COMMAND):
-        writer.declare_topic(topic, topics.TYPES[topic])
-    for step in range(1, steps + 1):
-        t = step * STEP_NS
-        writer.write(topics.CLOCK, t, t, cdr(store, topics.TYPES[topics.CLOCK], t))
-        writer.write(
-            topics.AERO,
-            t,
-            t,
-            cdr(
-                store,
-                topics.TYPES[topics.AERO],
-                t,
-                step=step,
-                siad_type="isotensoid",
-                cmq=-0.01 * step,
-                damping_cmq=np.arange(step % 4, dtype=np.float64),
-            ),
-        )
-        writer.write(
-            topics.PITCH, t, t, cdr(store, topics.TYPES[topics.PITCH], t, step=step, alpha=alpha(step))
-        )
-        for at, kind in events:
-            if at == step:
-                writer.write(
-                    topics.VEHICLE_EVENTS,
-                    t,
-                    t,
-                    cdr(
-                        store,
-                        topics.TYPES[topics.VEHICLE_EVENTS],
-                        t,
-                        step=step,
-                        event=kind,
-                        detail=f"event {kind}",
-                        sim_time=step * 0.01 + 0.004 + event_time_shift,
-                        sensed_mach=math.nan,
-                    ),
-                )
-        for at, command in commands:
-            if at == step:
-                writer.write(
-                    topics.DEPLOY_COMMAND,
-                    t,
-                    t,
-                    cdr(
-                        store,
-                        topics.TYPES[topics.DEPLOY_COMMAND],
-                        t,
-                        step=step,
-                        command=command,
-                        reason="test",
-                        sim_time=step * 0.01,
-                    ),
-                )
-        if flush_every and step % flush_every == 0:
-            writer.flush()
-    counts = writer.counts
-    writer.close()
-    return counts
+    return recorded_typestore()
 
 
 def sha256(path):
@@ -252,10 +144,10 @@ def test_mcap_ros2_decodes_every_message_of_every_type(tmp_path, store):
     assert seen == {t: n for t, n in counts.items() if n}
 
 
-def test_bag_info_lists_topics_and_counts(tmp_path, store):
+def test_bag_info_lists_topics_and_counts(tmp_path, store, capsys):
     folder = tmp_path / "run"
     counts = write_run(folder, store)
-    result = run_cli("bag", "info", folder, "--json", check=True)
+    result = siad_sim(capsys, "bag", "info", folder, "--json", check=True)
     info = json.loads(result.stdout)
     assert {t["name"]: t["message_count"] for t in info["topics"]} == counts
     assert info["metadata_version"] == 9
@@ -329,14 +221,14 @@ BAD_INPUTS = [
 
 @pytest.mark.parametrize("command", ["bag info", "play", "compare"])
 @pytest.mark.parametrize("kind", BAD_INPUTS)
-def test_bad_input_exits_2_with_one_line(tmp_path, store, good_bag, command, kind):
+def test_bad_input_exits_2_with_one_line(tmp_path, store, good_bag, command, kind, capsys):
     bad = _bad_input(kind, tmp_path, store)
     argv = {
         "bag info": ["bag", "info", bad],
         "play": ["play", bad, "--wait", "0"],
         "compare": ["compare", good_bag, bad],
     }[command]
-    result = run_cli(*argv)
+    result = siad_sim(capsys, *argv)
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "error" in lines[0] and "Traceback" not in result.stderr
@@ -345,23 +237,23 @@ def test_bad_input_exits_2_with_one_line(tmp_path, store, good_bag, command, kin
 
 
 @pytest.mark.parametrize("kind", ["missing path", "not a bag", "not an mcap", "another project"])
-def test_repair_of_bad_input_exits_2_and_changes_nothing(tmp_path, store, kind):
+def test_repair_of_bad_input_exits_2_and_changes_nothing(tmp_path, store, kind, capsys):
     bad = _bad_input(kind, tmp_path, store)
     before = sorted((p.name, sha256(p)) for p in bad.rglob("*") if p.is_file()) if bad.is_dir() else None
-    result = run_cli("bag", "repair", bad)
+    result = siad_sim(capsys, "bag", "repair", bad)
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and bad.name in result.stderr
     if before is not None:
         assert sorted((p.name, sha256(p)) for p in bad.rglob("*") if p.is_file()) == before
 
 
-def test_repair_of_a_truncated_foreign_bag_exits_2_and_changes_nothing(tmp_path):
+def test_repair_of_a_truncated_foreign_bag_exits_2_and_changes_nothing(tmp_path, capsys):
     whole = _foreign_bag(tmp_path / "chatter")
     mcap = next(whole.glob("*.mcap"))
     mcap.write_bytes(mcap.read_bytes()[:-40])
     (whole / "metadata.yaml").unlink()
     digest = sha256(mcap)
-    result = run_cli("bag", "repair", whole)
+    result = siad_sim(capsys, "bag", "repair", whole)
     assert result.returncode == 2 and "not a siad-sim recording" in result.stderr
     assert sorted(p.name for p in whole.iterdir()) == [mcap.name] and sha256(mcap) == digest
 
@@ -403,13 +295,13 @@ def _killed_copy(tmp_path, store, cut):
 
 
 @pytest.mark.parametrize("cut", ["after flush", "mid chunk"])
-def test_repair_recovers_every_flushed_message_and_keeps_the_original(tmp_path, store, cut):
+def test_repair_recovers_every_flushed_message_and_keeps_the_original(tmp_path, store, cut, capsys):
     killed, flushed_steps = _killed_copy(tmp_path, store, cut)
     mcap = killed / "killed_0.mcap"
     original = sha256(mcap)
-    result = run_cli("bag", "info", killed)
+    result = siad_sim(capsys, "bag", "info", killed)
     assert result.returncode == 2 and "bag repair" in result.stderr
-    result = run_cli("bag", "repair", killed, check=True)
+    result = siad_sim(capsys, "bag", "repair", killed, check=True)
     assert "repaired" in result.stdout
     backup = killed / "killed_0.mcap.orig"
     assert sha256(backup) == original
@@ -421,23 +313,23 @@ def test_repair_recovers_every_flushed_message_and_keeps_the_original(tmp_path, 
         assert sum(1 for _ in any_reader.messages()) == 2 * len(flushed_steps)
     # a second repair finds nothing to do and touches nothing
     before = sorted((p.name, sha256(p)) for p in killed.iterdir())
-    again = run_cli("bag", "repair", killed, check=True)
+    again = siad_sim(capsys, "bag", "repair", killed, check=True)
     assert "nothing to repair" in again.stdout
     assert sorted((p.name, sha256(p)) for p in killed.iterdir()) == before
 
 
-def test_repair_never_overwrites_an_earlier_backup(tmp_path, store):
+def test_repair_never_overwrites_an_earlier_backup(tmp_path, store, capsys):
     killed, _ = _killed_copy(tmp_path, store, "mid chunk")
     mcap = killed / "killed_0.mcap"
     earlier = killed / "killed_0.mcap.orig"
     earlier.write_bytes(b"an earlier backup")
     original = sha256(mcap)
-    run_cli("bag", "repair", killed, check=True)
+    siad_sim(capsys, "bag", "repair", killed, check=True)
     assert earlier.read_bytes() == b"an earlier backup"
     assert sha256(killed / "killed_0.mcap.orig.1") == original
 
 
-def test_repair_rebuilds_inconsistent_metadata_and_keeps_the_old_one(tmp_path, store):
+def test_repair_rebuilds_inconsistent_metadata_and_keeps_the_old_one(tmp_path, store, capsys):
     folder = tmp_path / "run"
     counts = write_run(folder, store)
     meta_path = folder / "metadata.yaml"
@@ -445,9 +337,9 @@ def test_repair_rebuilds_inconsistent_metadata_and_keeps_the_old_one(tmp_path, s
     meta["rosbag2_bagfile_information"]["topics_with_message_count"][0]["message_count"] += 5
     meta_path.write_text(yaml.safe_dump(meta))
     stale = meta_path.read_text()
-    result = run_cli("bag", "info", folder)
+    result = siad_sim(capsys, "bag", "info", folder)
     assert result.returncode == 2 and "counts" in result.stderr
-    run_cli("bag", "repair", folder, check=True)
+    siad_sim(capsys, "bag", "repair", folder, check=True)
     assert (folder / "metadata.yaml.orig").read_text() == stale
     assert {t: i.message_count for t, i in bag.open_bag(folder).topics.items()} == {
         t: n for t, n in counts.items() if n
@@ -457,44 +349,44 @@ def test_repair_rebuilds_inconsistent_metadata_and_keeps_the_old_one(tmp_path, s
 # --- compare -----------------------------------------------------------------------------------------
 
 
-def _compare(a, b):
-    result = run_cli("compare", a, b, "--json")
+def _compare(capsys, a, b):
+    result = siad_sim(capsys, "compare", a, b, "--json")
     assert result.returncode in (0, 1), result.stderr
     report = json.loads(result.stdout)
     assert report["equal"] == (result.returncode == 0)
     return report
 
 
-def test_compare_identical_runs_is_equal(tmp_path, store):
+def test_compare_identical_runs_is_equal(tmp_path, store, capsys):
     write_run(tmp_path / "a", store)
     write_run(tmp_path / "b", store)
-    report = _compare(tmp_path / "a", tmp_path / "b")
+    report = _compare(capsys, tmp_path / "a", tmp_path / "b")
     assert report["equal"]
     assert report["alpha"]["max_abs_diff_rad"] == 0.0
     assert report["alpha"]["common"] == 200
     assert report["events"]["count_a"] == report["events"]["count_b"] == 3
     assert report["tolerance"] == {"alpha_rad": ALPHA_TOLERANCE_RAD, "event_time_s": EVENT_TIME_TOLERANCE_S}
-    text = run_cli("compare", tmp_path / "a", tmp_path / "b", check=True).stdout
+    text = siad_sim(capsys, "compare", tmp_path / "a", tmp_path / "b", check=True).stdout
     assert "equal within tolerance" in text
 
 
 @pytest.mark.parametrize(
     "offset, equal", [(0.5 * ALPHA_TOLERANCE_RAD, True), (3 * ALPHA_TOLERANCE_RAD, False), (1e-3, False)]
 )
-def test_compare_reports_the_largest_alpha_difference(tmp_path, store, offset, equal):
+def test_compare_reports_the_largest_alpha_difference(tmp_path, store, offset, equal, capsys):
     write_run(tmp_path / "a", store)
     write_run(tmp_path / "b", store, alpha=lambda k: alpha_of(k) + (offset if k == 77 else 0.0))
-    report = _compare(tmp_path / "a", tmp_path / "b")
+    report = _compare(capsys, tmp_path / "a", tmp_path / "b")
     assert report["equal"] is equal
     assert report["alpha"]["max_abs_diff_rad"] == pytest.approx(offset, rel=1e-6)
     assert report["alpha"]["at_step"] == 77
     assert report["alpha"]["at_sim_time_s"] == pytest.approx(0.77)
 
 
-def test_compare_finds_missing_steps(tmp_path, store):
+def test_compare_finds_missing_steps(tmp_path, store, capsys):
     write_run(tmp_path / "a", store)
     write_run(tmp_path / "b", store, steps=190)
-    report = _compare(tmp_path / "a", tmp_path / "b")
+    report = _compare(capsys, tmp_path / "a", tmp_path / "b")
     assert not report["equal"]
     assert report["alpha"]["only_a"] == 10 and report["alpha"]["only_b"] == 0
 
@@ -509,23 +401,23 @@ def test_compare_finds_missing_steps(tmp_path, store):
         ({"commands": ((40, 2),)}, "kind", 1),
     ],
 )
-def test_compare_reports_event_differences(tmp_path, store, change, what, count):
+def test_compare_reports_event_differences(tmp_path, store, change, what, count, capsys):
     write_run(tmp_path / "a", store)
     write_run(tmp_path / "b", store, **change)
-    report = _compare(tmp_path / "a", tmp_path / "b")
+    report = _compare(capsys, tmp_path / "a", tmp_path / "b")
     assert not report["equal"]
     assert report["events"]["difference_count"] == count
     assert all(d["what"].startswith(what) for d in report["events"]["differences"])
-    text = run_cli("compare", tmp_path / "a", tmp_path / "b")
+    text = siad_sim(capsys, "compare", tmp_path / "a", tmp_path / "b")
     assert text.returncode == 1 and "DIFFERENT" in text.stdout
 
 
-def test_compare_accepts_run_folders(tmp_path, store):
+def test_compare_accepts_run_folders(tmp_path, store, capsys):
     for name in ("a", "b"):
         (tmp_path / name).mkdir()
         write_run(tmp_path / name / "bag", store)
         (tmp_path / name / "summary.json").write_text("{}")
-    assert _compare(tmp_path / "a", tmp_path / "b")["equal"]
+    assert _compare(capsys, tmp_path / "a", tmp_path / "b")["equal"]
 
 
 def test_writer_refuses_to_overwrite_a_recording(tmp_path, store):

@@ -556,20 +556,28 @@ class Scan:
     size: int = 0  # of the file, B
 
 
-def _next_chunk(view, start: int, end: int) -> int | None:
-    """Offset of the first intact chunk record at or after START (for resynchronizing)."""
+def _chunk_end(body_start: int, body) -> int:
+    """Where a chunk record whose body starts at BODY_START really ends, from its own fields."""
+    (name_length,) = _U32.unpack_from(body, _CHUNK_HEAD.size)
+    (records_length,) = _U64.unpack_from(body, _CHUNK_HEAD.size + 4 + name_length)
+    return body_start + _CHUNK_HEAD.size + 4 + name_length + 8 + records_length
+
+
+def _next_chunk(view, start: int, stop: int, size: int) -> int | None:
+    """Offset of the first intact chunk record starting in [START, STOP) (for resynchronizing)."""
     position = start
+    marker = bytes([Opcode.CHUNK])
     while True:
-        position = view.find(bytes([Opcode.CHUNK]), position, end - _RECORD_HEAD.size)
+        position = view.find(marker, position, min(stop, size - _RECORD_HEAD.size))
         if position < 0:
             return None
         (length,) = _U64.unpack_from(view, position + 1)
         body_start = position + _RECORD_HEAD.size
-        if _MIN_CHUNK_BODY <= length <= end - body_start:
+        if _MIN_CHUNK_BODY <= length <= size - body_start:
             try:
                 decode_chunk(memoryview(view)[body_start : body_start + length])
                 return position
-            except ChunkDamage:
+            except (ChunkDamage, struct.error):
                 pass
         position += 1
 
@@ -577,10 +585,13 @@ def _next_chunk(view, start: int, end: int) -> int | None:
 def scan_file(path: Path) -> Scan:
     """Read PATH record by record and keep everything intact (for `bag repair`).
 
-    A damaged chunk is skipped; a record whose length cannot be right (it runs past the end of
-    the file, or its opcode is unknown) ends reading there unless an intact chunk follows later,
-    where reading resumes (both are listed in `damaged`). After DataEnd only the schemas and
-    channels of the summary section are taken (they name channels whose defining chunk is lost).
+    Damage is never trusted: after a damaged record (a chunk that does not decode or check
+    out, a record that does not parse, a length that runs past the end of the file, an unknown
+    opcode, a record that swallows an intact chunk) reading resumes at the next intact chunk
+    after the damaged record's first byte; each such place is listed in `damaged`. A tail with
+    no intact chunk after it is a truncation: everything before it is kept. After DataEnd only
+    the schemas and channels of the summary section are taken (they name channels whose
+    defining chunk is lost).
     """
     found = Scan()
     with _FileBytes(path) as file:
@@ -588,60 +599,113 @@ def scan_file(path: Path) -> Scan:
         found.size = size
         position = found.good_end = len(MCAP_MAGIC)
         in_summary = False
+
+        def resynchronize(at: int, why: str) -> int | None:
+            resume = _next_chunk(view, at + 1, size, size)
+            if resume is not None:
+                found.damaged.append((at, f"{why}; reading resumed at byte {resume}"))
+            return resume
+
         while size - position >= _RECORD_HEAD.size:
             opcode, length = _RECORD_HEAD.unpack_from(view, position)
             body_start = position + _RECORD_HEAD.size
-            if length > size - body_start or opcode not in _KNOWN_OPCODES:
-                if in_summary:
+            end = body_start + length
+            if in_summary:
+                if end > size or opcode == Opcode.FOOTER:
                     break
-                resume = _next_chunk(view, position + 1, size)
+                if opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+                    try:
+                        record = _parse(
+                            Schema if opcode == Opcode.SCHEMA else Channel, view[body_start:end], "record"
+                        )
+                    except ValueError:
+                        pass  # the summary is a copy: the data section's definitions come first
+                    else:
+                        known = found.schemas if opcode == Opcode.SCHEMA else found.channels
+                        known.setdefault(record.id, record)
+                position = end
+                continue
+            if end > size or opcode not in _KNOWN_OPCODES:
+                resume = resynchronize(
+                    position, f"record header damaged (opcode 0x{opcode:02x}, length {length})"
+                )
                 if resume is None:
-                    break  # a truncated tail: everything before is kept
-                found.damaged.append((position, f"record header damaged, reading resumed at byte {resume}"))
+                    break  # a truncated tail
                 position = resume
                 continue
-            body = memoryview(view)[body_start : body_start + length]
-            end = body_start + length
+            body = memoryview(view)[body_start:end]
             try:
-                if in_summary:
-                    if opcode == Opcode.SCHEMA:
-                        schema = _parse(Schema, body, "schema")
-                        found.schemas.setdefault(schema.id, schema)
-                    elif opcode == Opcode.CHANNEL:
-                        channel = _parse(Channel, body, "channel")
-                        found.channels.setdefault(channel.id, channel)
-                    elif opcode == Opcode.FOOTER:
-                        break
-                elif opcode == Opcode.HEADER:
-                    found.header = _parse(Header, body, "header")
-                elif opcode == Opcode.SCHEMA:
-                    schema = _parse(Schema, body, "schema")
-                    found.schemas[schema.id] = schema
-                elif opcode == Opcode.CHANNEL:
-                    channel = _parse(Channel, body, "channel")
-                    found.channels[channel.id] = channel
-                elif opcode == Opcode.MESSAGE:
-                    found.messages.append(_parse_message(body))
-                elif opcode == Opcode.CHUNK:
+                if opcode == Opcode.CHUNK:
                     contents = decode_chunk(body)
+                    end = _chunk_end(body_start, body)  # a length too large would swallow what follows
                     for schema in contents.schemas:
                         found.schemas[schema.id] = schema
                     for channel in contents.channels:
                         found.channels[channel.id] = channel
                     found.messages.extend(contents.messages)
                     found.chunks += 1
-                elif opcode in (Opcode.DATA_END, Opcode.FOOTER):
-                    found.complete = True
-                    found.good_end = end
-                    in_summary = opcode == Opcode.DATA_END
-                    position = end
-                    if opcode == Opcode.FOOTER:
-                        break
-                    continue
-            except (ChunkDamage, ValueError) as exc:
-                if not in_summary:
-                    found.damaged.append((position, str(exc)))
+                else:
+                    swallowed = _next_chunk(view, body_start, end, size)
+                    if swallowed is not None:
+                        raise ValueError(f"its length {length} runs over an intact chunk at byte {swallowed}")
+                    if opcode == Opcode.HEADER:
+                        found.header = _parse(Header, body, "header")
+                    elif opcode == Opcode.SCHEMA:
+                        schema = _parse(Schema, body, "schema")
+                        found.schemas[schema.id] = schema
+                    elif opcode == Opcode.CHANNEL:
+                        channel = _parse(Channel, body, "channel")
+                        found.channels[channel.id] = channel
+                    elif opcode == Opcode.MESSAGE:
+                        found.messages.append(_parse_message(body))
+                    elif opcode in (Opcode.DATA_END, Opcode.FOOTER):
+                        found.complete = True
+                        in_summary = opcode == Opcode.DATA_END
+                        found.good_end = end
+                        if opcode == Opcode.FOOTER:
+                            break
+            except (ChunkDamage, ValueError, struct.error) as exc:
+                kind = Opcode(opcode).name.lower()
+                resume = resynchronize(position, f"{kind} record damaged ({exc})")
+                if resume is None:
+                    found.damaged.append(
+                        (position, f"{kind} record damaged ({exc}); nothing intact after it")
+                    )
+                    break
+                position = resume
+                continue
             if not in_summary:
                 found.good_end = end
             position = end
+        for record in _summary_definitions(view, size):
+            known = found.schemas if isinstance(record, Schema) else found.channels
+            known.setdefault(record.id, record)
+    return found
+
+
+def _summary_definitions(view, size: int) -> list:
+    """The Schema and Channel records of the summary section, found through the footer (empty
+    if the file has no intact footer): they name channels whose defining chunk is lost."""
+    footer_at = size - len(MCAP_MAGIC) - _FOOTER.size
+    if footer_at < len(MCAP_MAGIC) or view[size - len(MCAP_MAGIC) :] != MCAP_MAGIC:
+        return []
+    opcode, length, summary_start, _offsets, _crc = _FOOTER.unpack_from(view, footer_at)
+    if (
+        opcode != Opcode.FOOTER
+        or length != _FOOTER_LENGTH
+        or not len(MCAP_MAGIC) < summary_start <= footer_at
+    ):
+        return []
+    found = []
+    try:
+        for _offset, code, body in _records(view, summary_start, footer_at, "summary section"):
+            try:
+                if code == Opcode.SCHEMA:
+                    found.append(_parse(Schema, body, "schema"))
+                elif code == Opcode.CHANNEL:
+                    found.append(_parse(Channel, body, "channel"))
+            except ValueError:
+                continue
+    except ValueError:
+        pass  # a damaged length: what was read before it is kept
     return found
