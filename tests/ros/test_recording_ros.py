@@ -1,5 +1,8 @@
 """The recorder node, `siad-sim play` and repair after SIGKILL, against a synthetic publisher.
 
+Also: the recorder on a full disk (a real tmpfs, or a real file-size limit) and `play` run from
+.venv/bin/siad-sim without the ROS environment.
+
 The synthetic publisher (SYNTHETIC below, run as its own process) publishes every topic of
 topics.TYPES with the graph's QoS for STEPS lockstep-like steps of 0.01 s sim time: /clock,
 then one message per data topic stamped with that sim time, a VehicleEvent every 10 steps and
@@ -12,13 +15,16 @@ import hashlib
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 import yaml
+from bagfactory import siad_sim
 from helpers import run_cli
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
@@ -259,7 +265,7 @@ def test_recorder_counts_equal_what_the_publishers_sent(tmp_path, watcher, stop)
 
 
 @pytest.mark.slow
-def test_sigkill_loses_at_most_the_last_flush(tmp_path, watcher):
+def test_sigkill_loses_at_most_the_last_flush(tmp_path, watcher, capsys):
     folder = tmp_path / "bag"
     recorder = start_recorder(folder, flush_interval_s=0.2)
     publisher = start_synthetic(tmp_path, steps=400, period=0.005, pause_after=100)
@@ -282,9 +288,9 @@ def test_sigkill_loses_at_most_the_last_flush(tmp_path, watcher):
 
     mcap = folder / "bag_0.mcap"
     assert not (folder / "metadata.yaml").exists()
-    assert run_cli("bag", "info", folder).returncode == 2
+    assert siad_sim(capsys, "bag", "info", folder).returncode == 2
     killed = sha256(mcap)
-    result = run_cli("bag", "repair", folder, check=True)
+    result = siad_sim(capsys, "bag", "repair", folder, check=True)
     assert "repaired" in result.stdout
     assert sha256(folder / "bag_0.mcap.orig") == killed  # the original is kept
 
@@ -305,7 +311,7 @@ def test_sigkill_loses_at_most_the_last_flush(tmp_path, watcher):
 
 
 @pytest.mark.slow
-def test_play_republishes_a_recording_with_its_sim_time(tmp_path, watcher):
+def test_play_republishes_a_recording_with_its_sim_time(tmp_path, watcher, capsys):
     original = tmp_path / "original"
     recorder = start_recorder(original)
     publisher = start_synthetic(tmp_path, steps=120)
@@ -325,7 +331,7 @@ def test_play_republishes_a_recording_with_its_sim_time(tmp_path, watcher):
 
     counts = {t: i.message_count for t, i in bag.open_bag(replay).topics.items()}
     assert counts == {**expected, topics.STEP_ACK: 0}
-    compared = run_cli("compare", original, replay, "--json")
+    compared = siad_sim(capsys, "compare", original, replay, "--json")
     assert compared.returncode == 0, compared.stdout
     assert json.loads(compared.stdout)["alpha"]["common"] == 120
     # the replayed clock carries the recorded sim times
@@ -390,3 +396,141 @@ def test_recorder_rejects_bad_parameters_with_status_2(tmp_path, ros_domain, arg
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and complaint in lines[0]
     assert not (tmp_path / "new").exists()
+
+
+# --- a full disk, play outside tools/env.sh ------------------------------------------------------
+
+
+@pytest.fixture
+def full_disk_folder(request, tmp_path):
+    """A folder on which the recorder runs out of space after about 96 kB, and how.
+
+    "tmpfs": a real 96 kB tmpfs (ENOSPC; needs the right to mount, skipped without it);
+    "file size limit": the recorder process may not grow a file beyond 96 kB (RLIMIT_FSIZE:
+    the kernel cuts the write short, then refuses it with EFBIG). Fast DDS's shared-memory
+    segments are files too, so that recorder talks over UDP only.
+    """
+    limit = 96 * 1024
+    if request.param == "tmpfs":
+        mount = tmp_path / "tmpfs"
+        mount.mkdir()
+        done = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={limit}", "tmpfs", str(mount)],
+            capture_output=True,
+            text=True,
+        )
+        if done.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here ({done.stderr.strip()})")
+        try:
+            yield mount / "bag", None, None
+        finally:
+            subprocess.run(["umount", "-l", str(mount)], capture_output=True)
+        return
+
+    def limit_file_size():
+        import resource
+
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a failed write, not a killed process
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    yield tmp_path / "bag", limit_file_size, {**os.environ, "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+
+
+@pytest.mark.parametrize("full_disk_folder", ["tmpfs", "file size limit"], indirect=True)
+def test_recorder_on_a_full_disk_exits_1_with_one_line_and_a_repairable_bag(
+    tmp_path, watcher, capsys, full_disk_folder
+):
+    folder, preexec, env = full_disk_folder
+    recorder = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "siad_sim_nodes.nodes.recorder",
+            "--ros-args",
+            "-p",
+            f"output_dir:={folder}",
+            "-p",
+            "flush_interval_s:=0.2",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=preexec,
+        env=env,
+    )
+    _started.append(recorder)
+    publisher = start_synthetic(tmp_path, steps=20_000, period=0.002)
+    try:
+        _, err = recorder.communicate(timeout=120)  # it ends by itself when the disk is full
+    finally:
+        publisher.kill()
+        publisher.wait(timeout=30)
+    assert recorder.returncode == 1
+    errors = [line for line in err.splitlines() if line.startswith(("siad_recorder", "Traceback"))]
+    assert len(errors) == 1 and errors[0] == err.strip().splitlines()[-1], err
+    assert errors[0].startswith(f"siad_recorder: error: {folder}: cannot write the recording (")
+    assert "siad-sim bag repair" in errors[0] and "Traceback" not in err
+    mcap = folder / "bag_0.mcap"
+    assert not (folder / "metadata.yaml").exists()
+    if preexec is None:  # on the full disk itself, repair cannot write and changes nothing
+        before = sha256(mcap)
+        result = siad_sim(capsys, "bag", "repair", folder)
+        assert result.returncode == 1 and len(result.stderr.strip().splitlines()) == 1
+        assert "No space left on device" in result.stderr and "nothing was changed" in result.stderr
+        assert sorted(p.name for p in folder.iterdir()) == ["bag_0.mcap"] and sha256(mcap) == before
+        shutil.copytree(folder, tmp_path / "freed")  # the user frees space: here, by moving it
+        folder = tmp_path / "freed"
+    siad_sim(capsys, "bag", "repair", folder, check=True)
+    reader = bag.open_bag(folder, verify=True)
+    steps = {t: [] for t in topics.TYPES}
+    for message in reader.messages():
+        steps[message.topic].append(message.publish_time // 10_000_000)
+    assert len(steps[topics.PITCH]) > 100
+    for topic in (topics.CLOCK, topics.TRAJECTORY, topics.PITCH, topics.STEP_ACK):
+        assert steps[topic] == list(range(1, len(steps[topic]) + 1)), topic  # whole steps, in order
+
+
+def test_play_works_from_the_venv_without_tools_env_sh(tmp_path, watcher, ros_domain):
+    """`.venv/bin/siad-sim play` with none of the ROS environment set: it re-executes itself in
+    it (graph.rosenv.ensure_ros_environment), then plays into the recorder's domain."""
+    original = tmp_path / "original"
+    recorder = start_recorder(original)
+    publisher = start_synthetic(tmp_path, steps=40)
+    sent = read_json_line(publisher, "sent")["sent"]
+    publisher.wait(timeout=60)
+    watcher.wait_for(received_all(sent), f"counts {sent}")
+    assert finish(recorder)[0] == 0
+
+    replay = tmp_path / "replay"
+    recorder = start_recorder(replay)
+    bare = {
+        "PATH": "/usr/bin:/bin",
+        "HOME": os.environ.get("HOME", "/root"),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    }
+    done = subprocess.run(
+        [
+            str(Path(sys.executable).with_name("siad-sim")),
+            "play",
+            str(original),
+            "--topics",
+            topics.PITCH,
+            "--rate",
+            "0",
+            "--wait",
+            "30",
+            "--ros-domain",
+            str(ros_domain),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=bare,
+    )
+    assert done.returncode == 0, done.stderr
+    assert f"in ROS domain {ros_domain}" in done.stdout
+    expected = {topics.PITCH: sent[topics.PITCH], topics.CLOCK: sent[topics.CLOCK]}
+    watcher.wait_for(received_all(expected), f"counts {expected}")
+    assert finish(recorder)[0] == 0
+    counts = {t: i.message_count for t, i in bag.open_bag(replay).topics.items() if i.message_count}
+    assert counts == expected
