@@ -212,12 +212,13 @@ def _decompress(compression: str, data, size: int) -> bytes:
     return out
 
 
-def decode_chunk(body) -> ChunkContents:
+def decode_chunk(body, channel_ids: set[int] | frozenset[int] | None = None) -> ChunkContents:
     """The records of the chunk record BODY; ChunkDamage if it is damaged.
 
     Checks, in order: the header fields, the decompression (to exactly the size the chunk
     states), the CRC32 of the uncompressed bytes (if the writer computed one), every inner
-    record's length and parse.
+    record's length and parse. CHANNEL_IDS: keep only the messages of these channels (all are
+    checked all the same).
     """
     if len(body) < _MIN_CHUNK_BODY:
         raise ChunkDamage(f"chunk record of {len(body)} bytes is too short")
@@ -245,13 +246,15 @@ def decode_chunk(body) -> ChunkContents:
     try:
         for _offset, opcode, inner in _records(data, 0, len(data), "chunk"):
             if opcode == Opcode.MESSAGE:
-                message = _parse_message(inner)
-                if not start_time <= message.log_time <= end_time:
+                if len(inner) < _MESSAGE_HEAD.size:
+                    raise ValueError(f"message record of {len(inner)} bytes (at least {_MESSAGE_HEAD.size})")
+                channel_id, _sequence, log_time, _publish_time = _MESSAGE_HEAD.unpack_from(inner, 0)
+                if not start_time <= log_time <= end_time:
                     raise ValueError(
-                        f"a message's log time {message.log_time} lies outside the chunk's "
-                        f"{start_time}..{end_time}"
+                        f"a message's log time {log_time} lies outside the chunk's {start_time}..{end_time}"
                     )
-                contents.messages.append(message)
+                if channel_ids is None or channel_id in channel_ids:
+                    contents.messages.append(_parse_message(inner))
             elif opcode == Opcode.CHANNEL:
                 contents.channels.append(_parse(Channel, inner, "channel record"))
             elif opcode == Opcode.SCHEMA:
@@ -399,8 +402,9 @@ class ChunkReader:
         self.summary = summary
         self._file = _FileBytes(summary.path)
 
-    def read(self, index: ChunkIndex) -> ChunkContents:
-        """The records of the chunk INDEX points to; BagError with its offset if it is damaged."""
+    def read(self, index: ChunkIndex, channel_ids: set[int] | None = None) -> ChunkContents:
+        """The records of the chunk INDEX points to (messages of CHANNEL_IDS only, if given);
+        BagError with its offset if it is damaged."""
         path, at, view = self.summary.path, index.chunk_start_offset, self._file.view
         if at + index.chunk_length > self._file.size:
             raise BagError(f"{path}: chunk at byte {at} lies beyond the end of the file; {REPAIR_HINT}")
@@ -408,7 +412,9 @@ class ChunkReader:
         if opcode != Opcode.CHUNK or _RECORD_HEAD.size + length != index.chunk_length:
             raise _damaged_chunk(path, at, "no chunk record where the chunk index points")
         try:
-            contents = decode_chunk(memoryview(view)[at + _RECORD_HEAD.size : at + index.chunk_length])
+            contents = decode_chunk(
+                memoryview(view)[at + _RECORD_HEAD.size : at + index.chunk_length], channel_ids
+            )
         except ChunkDamage as exc:
             raise _damaged_chunk(path, at, str(exc)) from None
         if (contents.start_time, contents.end_time) != (index.message_start_time, index.message_end_time):

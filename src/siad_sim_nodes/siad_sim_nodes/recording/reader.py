@@ -243,6 +243,7 @@ class BagReader:
         # chunks in order of their first log time; a chunk is read only once every message
         # before its start has been yielded, so at most the overlapping chunks are in memory
         pending = sorted(summary.chunk_indexes, key=lambda c: (c.message_start_time, c.chunk_start_offset))
+        wanted_ids = None if wanted is None else set(names)
         heap: list = []
         sequence = 0
         next_chunk = 0
@@ -251,7 +252,7 @@ class BagReader:
                 while next_chunk < len(pending) and (
                     not heap or pending[next_chunk].message_start_time <= heap[0][0]
                 ):
-                    for m in chunks.read(pending[next_chunk]).messages:
+                    for m in chunks.read(pending[next_chunk], wanted_ids).messages:
                         if m.channel_id in names:
                             heapq.heappush(heap, (m.log_time, sequence, m))
                             sequence += 1
