@@ -23,7 +23,6 @@ Every problem raises BagError, one line naming the file and the byte offset wher
 from __future__ import annotations
 
 import io
-import mmap
 import os
 import stat
 import struct
@@ -106,27 +105,59 @@ def open_regular_file(path: Path):
     return os.fdopen(fd, "rb")
 
 
-class _FileBytes:
-    """The bytes of a file, memory-mapped (nothing is read before it is used)."""
+class _RandomAccess:
+    """Reads parts of a regular file by offset (os.pread; a context manager).
+
+    Reads go through the file, not a memory map: a file cut shorter while it is read (a live
+    recording whose disk filled up) then yields short reads, which the checks refuse, instead
+    of SIGBUS.
+    """
 
     def __init__(self, path: Path):
         self.path = path
-        with open_regular_file(path) as handle:
-            self.size = os.fstat(handle.fileno()).st_size
-            self.view = mmap.mmap(handle.fileno(), 0, access=mmap.ACCESS_READ) if self.size else b""
+        self._handle = open_regular_file(path)
+        self.size = os.fstat(self._handle.fileno()).st_size
+
+    def read(self, offset: int, length: int) -> bytes:
+        """LENGTH bytes from OFFSET (fewer only at the end of the file)."""
+        parts, remaining = [], max(0, min(length, self.size - offset))
+        while remaining > 0:
+            part = os.pread(self._handle.fileno(), min(remaining, 1 << 24), offset)
+            if not part:
+                break
+            parts.append(part)
+            offset += len(part)
+            remaining -= len(part)
+        return b"".join(parts)
 
     def close(self) -> None:
-        if isinstance(self.view, mmap.mmap):
-            try:
-                self.view.close()
-            except BufferError:  # slices handed out are still alive; the map closes with the last
-                pass
+        self._handle.close()
 
-    def __enter__(self) -> _FileBytes:
+    def __enter__(self) -> _RandomAccess:
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _read_all(path: Path) -> bytes:
+    """The whole of the regular file PATH (for the checks that read every byte)."""
+    with open_regular_file(path) as handle:
+        return handle.read()
+
+
+class _WholeFile:
+    """The whole of a regular file in memory, as `view` (a context manager, for symmetry)."""
+
+    def __init__(self, path: Path):
+        self.view = _read_all(path)
+        self.size = len(self.view)
+
+    def __enter__(self) -> _WholeFile:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.view = b""
 
 
 def check_magic(path: Path) -> None:
@@ -278,21 +309,22 @@ def read_summary(path: Path) -> FileSummary:
     whose CRC does not match, or a summary that contradicts itself (chunk indexes outside the
     data section, channels of unknown schemas, counts that do not add up).
     """
-    with _FileBytes(path) as file:
-        view, size = file.view, file.size
-        if size < len(MCAP_MAGIC) or view[: len(MCAP_MAGIC)] != MCAP_MAGIC:
+    with _RandomAccess(path) as file:
+        size = file.size
+        if file.read(0, len(MCAP_MAGIC)) != MCAP_MAGIC:
             raise BagError(
                 f"{path}: not an MCAP file (bad magic); accepted is an .mcap file or a rosbag2 folder of them"
             )
         footer_at = size - len(MCAP_MAGIC) - _FOOTER.size
-        if footer_at < len(MCAP_MAGIC) + _RECORD_HEAD.size or view[size - len(MCAP_MAGIC) :] != MCAP_MAGIC:
+        if footer_at < len(MCAP_MAGIC) + _RECORD_HEAD.size:
             raise _truncated(path, size)
-        opcode, length, summary_start, summary_offset_start, summary_crc = _FOOTER.unpack_from(
-            view, footer_at
-        )
+        tail = file.read(footer_at, _FOOTER.size + len(MCAP_MAGIC))
+        if tail[_FOOTER.size :] != MCAP_MAGIC:
+            raise _truncated(path, size)
+        opcode, length, summary_start, _summary_offsets, summary_crc = _FOOTER.unpack_from(tail, 0)
         if opcode != Opcode.FOOTER or length != _FOOTER_LENGTH:
             raise _truncated(path, size)
-        header = _read_header(path, view, footer_at)
+        header = _read_header(path, file, footer_at)
         if summary_start == 0:
             raise BagError(f"{path}: MCAP has no summary section; {REPAIR_HINT}")
         if not len(MCAP_MAGIC) < summary_start <= footer_at or footer_at - summary_start > MAX_SUMMARY_BYTES:
@@ -300,22 +332,19 @@ def read_summary(path: Path) -> FileSummary:
                 f"{path}: footer at byte {footer_at} is damaged (summary start {summary_start}); "
                 f"{REPAIR_HINT}"
             )
-        if summary_crc:
-            computed = zlib.crc32(
-                view[footer_at : footer_at + _FOOTER.size - 4], zlib.crc32(view[summary_start:footer_at])
+        section = file.read(summary_start, footer_at - summary_start)
+        if summary_crc and zlib.crc32(tail[: _FOOTER.size - 4], zlib.crc32(section)) != summary_crc:
+            raise BagError(
+                f"{path}: summary section (bytes {summary_start}..{footer_at}) is damaged "
+                f"(CRC mismatch); {REPAIR_HINT}"
             )
-            if computed != summary_crc:
-                raise BagError(
-                    f"{path}: summary section (bytes {summary_start}..{footer_at}) is damaged "
-                    f"(CRC mismatch); {REPAIR_HINT}"
-                )
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
         statistics = None
         chunk_indexes: list[ChunkIndex] = []
         try:
-            for offset, code, body in _records(view, summary_start, footer_at, "summary section"):
-                what = f"summary record at byte {offset}"
+            for offset, code, body in _records(section, 0, len(section), "summary section"):
+                what = f"summary record at byte {summary_start + offset}"
                 if code == Opcode.SCHEMA:
                     schema = _parse(Schema, body, what)
                     schemas[schema.id] = schema
@@ -331,9 +360,10 @@ def read_summary(path: Path) -> FileSummary:
         data_end_at = summary_start - _RECORD_HEAD.size - _DATA_END_LENGTH
         data_section_crc = 0
         if data_end_at >= len(MCAP_MAGIC):
-            code, length = _RECORD_HEAD.unpack_from(view, data_end_at)
+            data_end = file.read(data_end_at, _RECORD_HEAD.size + _DATA_END_LENGTH)
+            code, length = _RECORD_HEAD.unpack_from(data_end, 0)
             if code == Opcode.DATA_END and length == _DATA_END_LENGTH:
-                (data_section_crc,) = _U32.unpack_from(view, data_end_at + _RECORD_HEAD.size)
+                (data_section_crc,) = _U32.unpack_from(data_end, _RECORD_HEAD.size)
     summary = FileSummary(
         path=path,
         size=size,
@@ -349,14 +379,13 @@ def read_summary(path: Path) -> FileSummary:
     return summary
 
 
-def _read_header(path: Path, view, limit: int) -> Header:
+def _read_header(path: Path, file: _RandomAccess, limit: int) -> Header:
     at = len(MCAP_MAGIC)
-    opcode, length = _RECORD_HEAD.unpack_from(view, at)
+    opcode, length = _RECORD_HEAD.unpack_from(file.read(at, _RECORD_HEAD.size), 0)
     if opcode != Opcode.HEADER or length > limit - at - _RECORD_HEAD.size:
         raise BagError(f"{path}: MCAP header record at byte {at} is damaged; {REPAIR_HINT}")
-    body = view[at + _RECORD_HEAD.size : at + _RECORD_HEAD.size + length]
     try:
-        return _parse(Header, body, "header record")
+        return _parse(Header, file.read(at + _RECORD_HEAD.size, length), "header record")
     except ValueError:
         raise BagError(f"{path}: MCAP header record at byte {at} is damaged; {REPAIR_HINT}") from None
 
@@ -396,25 +425,24 @@ def _check_summary(summary: FileSummary) -> None:
 
 
 class ChunkReader:
-    """Reads chunks of one file by their chunk index (a context manager; the file is mapped)."""
+    """Reads chunks of one file by their chunk index (a context manager)."""
 
     def __init__(self, summary: FileSummary):
         self.summary = summary
-        self._file = _FileBytes(summary.path)
+        self._file = _RandomAccess(summary.path)
 
     def read(self, index: ChunkIndex, channel_ids: set[int] | None = None) -> ChunkContents:
         """The records of the chunk INDEX points to (messages of CHANNEL_IDS only, if given);
         BagError with its offset if it is damaged."""
-        path, at, view = self.summary.path, index.chunk_start_offset, self._file.view
-        if at + index.chunk_length > self._file.size:
+        path, at = self.summary.path, index.chunk_start_offset
+        record = self._file.read(at, index.chunk_length)
+        if len(record) != index.chunk_length:
             raise BagError(f"{path}: chunk at byte {at} lies beyond the end of the file; {REPAIR_HINT}")
-        opcode, length = _RECORD_HEAD.unpack_from(view, at)
+        opcode, length = _RECORD_HEAD.unpack_from(record, 0)
         if opcode != Opcode.CHUNK or _RECORD_HEAD.size + length != index.chunk_length:
             raise _damaged_chunk(path, at, "no chunk record where the chunk index points")
         try:
-            contents = decode_chunk(
-                memoryview(view)[at + _RECORD_HEAD.size : at + index.chunk_length], channel_ids
-            )
+            contents = decode_chunk(memoryview(record)[_RECORD_HEAD.size :], channel_ids)
         except ChunkDamage as exc:
             raise _damaged_chunk(path, at, str(exc)) from None
         if (contents.start_time, contents.end_time) != (index.message_start_time, index.message_end_time):
@@ -441,17 +469,17 @@ def _damaged_chunk(path: Path, offset: int, reason: str) -> BagError:
 def unchunked_messages(summary: FileSummary) -> list[Message]:
     """Message records outside chunks (MCAP writers may write them; siad-sim does not)."""
     found = []
-    with _FileBytes(summary.path) as file:
-        try:
-            for _offset, opcode, body in _records(
-                file.view, len(MCAP_MAGIC), summary.data_end, "data section"
-            ):
-                if opcode == Opcode.MESSAGE:
-                    found.append(_parse_message(body))
-                elif opcode == Opcode.DATA_END:
-                    break
-        except ValueError as exc:
-            raise BagError(f"{summary.path}: {exc}; {REPAIR_HINT}") from None
+    data = _read_all(summary.path)
+    try:
+        for _offset, opcode, body in _records(
+            data, len(MCAP_MAGIC), min(summary.data_end, len(data)), "data section"
+        ):
+            if opcode == Opcode.MESSAGE:
+                found.append(_parse_message(body))
+            elif opcode == Opcode.DATA_END:
+                break
+    except ValueError as exc:
+        raise BagError(f"{summary.path}: {exc}; {REPAIR_HINT}") from None
     return found
 
 
@@ -480,8 +508,10 @@ def verify_file(summary: FileSummary) -> Verification:
     path = summary.path
     counts: Counter = Counter()
     chunk_offsets = []
-    with _FileBytes(path) as file:
+    with _WholeFile(path) as file:
         view = file.view
+        if file.size < summary.data_end:
+            raise BagError(f"{path}: the file is shorter than its summary says (it changed while read)")
         crc = zlib.crc32(view[: len(MCAP_MAGIC)])
         data_end_offset = None
         try:
@@ -600,7 +630,7 @@ def scan_file(path: Path) -> Scan:
     defining chunk is lost).
     """
     found = Scan()
-    with _FileBytes(path) as file:
+    with _WholeFile(path) as file:
         view, size = file.view, file.size
         found.size = size
         position = found.good_end = len(MCAP_MAGIC)
