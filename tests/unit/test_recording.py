@@ -154,6 +154,20 @@ def test_bag_info_lists_topics_and_counts(tmp_path, store, capsys):
     assert info["start_sim_time_s"] == pytest.approx(0.01) and info["end_sim_time_s"] == pytest.approx(2.0)
 
 
+def test_bag_info_verify_reads_every_chunk(tmp_path, store, capsys):
+    folder = tmp_path / "run"
+    total = sum(write_run(folder, store, flush_every=50).values())  # flushed at steps 50, 100, 150, 200
+    plain = siad_sim(capsys, "bag", "info", folder, check=True).stdout
+    assert "chunks:    not read (--verify reads and checks every chunk)" in plain
+    verified = siad_sim(capsys, "bag", "info", folder, "--verify", check=True).stdout
+    assert (
+        f"chunks:    all 4 read: CRCs, the data section CRC, decompression, {total} messages intact"
+        in verified
+    )
+    info = json.loads(siad_sim(capsys, "bag", "info", folder, "--verify", "--json", check=True).stdout)
+    assert info["verified"] is True and info["chunk_count"] == 4 and info["message_count"] == total
+
+
 # --- bad input -----------------------------------------------------------------------------------
 
 

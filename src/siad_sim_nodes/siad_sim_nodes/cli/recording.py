@@ -167,11 +167,15 @@ def cmd_bag_info(args) -> int:
         if verified is None:
             print("chunks:    not read (--verify reads and checks every chunk)")
         else:
-            crc = " and the data section CRC" if all(v.data_section_crc_checked for v in verified) else ""
-            print(
-                f"chunks:    all {sum(v.chunks for v in verified)} read: CRCs{crc}, decompression and "
-                f"{sum(v.messages for v in verified)} messages intact"
-            )
+            chunks = sum(v.chunks for v in verified)
+            crcs = sum(v.chunk_crcs_checked for v in verified)
+            checked = ["decompression", f"{sum(v.messages for v in verified)} messages"]
+            if all(v.data_section_crc_checked for v in verified):
+                checked.insert(0, "the data section CRC")
+            if crcs:
+                checked.insert(0, "CRCs" if crcs == chunks else f"CRCs of {crcs} of them")
+            missing = "" if crcs else " (the writer recorded no CRCs)"
+            print(f"chunks:    all {chunks} read: {', '.join(checked)} intact{missing}")
         print(f"sim time:  {summary['start_sim_time_s']:.3f} .. {summary['end_sim_time_s']:.3f} s")
         print(f"messages:  {reader.message_count}")
         width = max((len(t.name) for t in reader.topics.values()), default=0)

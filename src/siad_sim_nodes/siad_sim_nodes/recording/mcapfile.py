@@ -69,6 +69,7 @@ class ChunkContents:
 
     start_time: int = 0
     end_time: int = 0
+    crc_checked: bool = False  # False: the writer recorded no CRC (0)
     schemas: list[Schema] = field(default_factory=list)
     channels: list[Channel] = field(default_factory=list)
     messages: list[Message] = field(default_factory=list)
@@ -273,7 +274,7 @@ def decode_chunk(body, channel_ids: set[int] | frozenset[int] | None = None) -> 
     data = _decompress(compression, body[position : position + records_length], size)
     if crc and zlib.crc32(data) != crc:
         raise ChunkDamage(f"CRC mismatch (recorded {crc:08x}, computed {zlib.crc32(data):08x})")
-    contents = ChunkContents(start_time, end_time)
+    contents = ChunkContents(start_time, end_time, crc_checked=bool(crc))
     try:
         for _offset, opcode, inner in _records(data, 0, len(data), "chunk"):
             if opcode == Opcode.MESSAGE:
@@ -496,6 +497,7 @@ class Verification:
 
     chunks: int
     messages: int
+    chunk_crcs_checked: int  # chunks whose writer recorded a CRC (the others: decompression only)
     data_section_crc_checked: bool
 
 
@@ -508,6 +510,7 @@ def verify_file(summary: FileSummary) -> Verification:
     path = summary.path
     counts: Counter = Counter()
     chunk_offsets = []
+    crcs = 0
     with _WholeFile(path) as file:
         view = file.view
         if file.size < summary.data_end:
@@ -525,6 +528,7 @@ def verify_file(summary: FileSummary) -> Verification:
                     except ChunkDamage as exc:
                         raise _damaged_chunk(path, offset, str(exc)) from None
                     chunk_offsets.append(offset)
+                    crcs += contents.crc_checked
                     counts.update(m.channel_id for m in contents.messages)
                     _check_definitions(summary, contents, offset)
                 elif opcode == Opcode.MESSAGE:
@@ -561,7 +565,7 @@ def verify_file(summary: FileSummary) -> Verification:
             f"{path}: the summary counts {recorded.get(channel, 0)} messages on {topic}, the chunks "
             f"hold {counts.get(channel, 0)}; {REPAIR_HINT}"
         )
-    return Verification(len(chunk_offsets), sum(counts.values()), bool(summary.data_section_crc))
+    return Verification(len(chunk_offsets), sum(counts.values()), crcs, bool(summary.data_section_crc))
 
 
 def _check_definitions(summary: FileSummary, contents: ChunkContents, offset: int) -> None:
