@@ -70,6 +70,7 @@ class ChunkContents:
     start_time: int = 0
     end_time: int = 0
     crc_checked: bool = False  # False: the writer recorded no CRC (0)
+    counts: dict[int, int] = field(default_factory=dict)  # messages per channel id, all of them
     schemas: list[Schema] = field(default_factory=list)
     channels: list[Channel] = field(default_factory=list)
     messages: list[Message] = field(default_factory=list)
@@ -194,7 +195,7 @@ def _parse_message(body) -> Message:
 
 def _records(view, start: int, end: int, where: str) -> Iterator[tuple[int, int, memoryview]]:
     """(offset, opcode, body) of each record in VIEW[start:end]; ValueError if one overruns END."""
-    position = start
+    position, whole = start, memoryview(view)
     while position < end:
         if end - position < _RECORD_HEAD.size:
             raise ValueError(f"{where}: record at byte {position} is cut short")
@@ -204,7 +205,7 @@ def _records(view, start: int, end: int, where: str) -> Iterator[tuple[int, int,
             raise ValueError(
                 f"{where}: record at byte {position} claims {length} bytes, {end - body_start} remain"
             )
-        yield position, opcode, memoryview(view)[body_start : body_start + length]
+        yield position, opcode, whole[body_start : body_start + length]
         position = body_start + length
 
 
@@ -275,22 +276,48 @@ def decode_chunk(body, channel_ids: set[int] | frozenset[int] | None = None) -> 
     if crc and zlib.crc32(data) != crc:
         raise ChunkDamage(f"CRC mismatch (recorded {crc:08x}, computed {zlib.crc32(data):08x})")
     contents = ChunkContents(start_time, end_time, crc_checked=bool(crc))
-    try:
-        for _offset, opcode, inner in _records(data, 0, len(data), "chunk"):
+    counts, messages, view, position, total = (
+        contents.counts,
+        contents.messages,
+        memoryview(data),
+        0,
+        len(data),
+    )
+    try:  # the inner records, inline: this loop runs once per message of a recording
+        while position < total:
+            if total - position < _RECORD_HEAD.size:
+                raise ValueError(f"record at chunk byte {position} is cut short")
+            opcode, length = _RECORD_HEAD.unpack_from(data, position)
+            body_start = position + _RECORD_HEAD.size
+            end = body_start + length
+            if end > total:
+                raise ValueError(
+                    f"record at chunk byte {position} claims {length} bytes, {total - body_start} remain"
+                )
             if opcode == Opcode.MESSAGE:
-                if len(inner) < _MESSAGE_HEAD.size:
-                    raise ValueError(f"message record of {len(inner)} bytes (at least {_MESSAGE_HEAD.size})")
-                channel_id, _sequence, log_time, _publish_time = _MESSAGE_HEAD.unpack_from(inner, 0)
+                if length < _MESSAGE_HEAD.size:
+                    raise ValueError(f"message record of {length} bytes (at least {_MESSAGE_HEAD.size})")
+                channel_id, sequence, log_time, publish_time = _MESSAGE_HEAD.unpack_from(data, body_start)
                 if not start_time <= log_time <= end_time:
                     raise ValueError(
                         f"a message's log time {log_time} lies outside the chunk's {start_time}..{end_time}"
                     )
+                counts[channel_id] = counts.get(channel_id, 0) + 1
                 if channel_ids is None or channel_id in channel_ids:
-                    contents.messages.append(_parse_message(inner))
+                    messages.append(
+                        Message(
+                            channel_id=channel_id,
+                            sequence=sequence,
+                            log_time=log_time,
+                            publish_time=publish_time,
+                            data=data[body_start + _MESSAGE_HEAD.size : end],
+                        )
+                    )
             elif opcode == Opcode.CHANNEL:
-                contents.channels.append(_parse(Channel, inner, "channel record"))
+                contents.channels.append(_parse(Channel, view[body_start:end], "channel record"))
             elif opcode == Opcode.SCHEMA:
-                contents.schemas.append(_parse(Schema, inner, "schema record"))
+                contents.schemas.append(_parse(Schema, view[body_start:end], "schema record"))
+            position = end
     except ValueError as exc:
         raise ChunkDamage(str(exc)) from None
     return contents
@@ -524,12 +551,12 @@ def verify_file(summary: FileSummary) -> Verification:
                     break
                 if opcode == Opcode.CHUNK:
                     try:
-                        contents = decode_chunk(body)
+                        contents = decode_chunk(body, frozenset())  # counts only, no message objects
                     except ChunkDamage as exc:
                         raise _damaged_chunk(path, offset, str(exc)) from None
                     chunk_offsets.append(offset)
                     crcs += contents.crc_checked
-                    counts.update(m.channel_id for m in contents.messages)
+                    counts.update(contents.counts)
                     _check_definitions(summary, contents, offset)
                 elif opcode == Opcode.MESSAGE:
                     counts[_parse_message(body).channel_id] += 1
