@@ -215,12 +215,15 @@ def _play_domain(args) -> int:
     return int(text)
 
 
-def _play_argv(args, domain: int) -> list[str]:
-    """The command line of this `play`, for re-executing it in the ROS environment."""
+def _play_argv(args) -> list[str]:
+    """The command line of this `play`, for re-executing it in the ROS environment (which
+    keeps ROS_DOMAIN_ID)."""
     argv = ["play", str(args.bag), "--rate", repr(args.rate), "--wait", repr(args.wait)]
     if args.topics is not None:
         argv += ["--topics", ",".join(args.topics)]
-    return argv + ["--ros-domain", str(domain)]
+    if args.ros_domain is not None:
+        argv += ["--ros-domain", str(args.ros_domain)]
+    return argv
 
 
 def cmd_play(args) -> int:
@@ -239,7 +242,7 @@ def cmd_play(args) -> int:
         raise UsageError(f"{reader.path}: no recorded topic to play")
     domain = _play_domain(args)
     try:
-        ensure_ros_environment(_play_argv(args, domain))
+        ensure_ros_environment(_play_argv(args))
     except RuntimeError as exc:  # ros_ws not built
         raise SiadSimError(str(exc)) from None
     try:
