@@ -8,7 +8,7 @@ Parameters (declared and validated at start; bad values end the process with sta
 - `use_sim_time` (bool): fixed to true; the node lives on the run's sim time.
 
 Subscriptions are raw (`raw=True`: the callback gets the CDR bytes) with the QoS of every
-publisher of the graph (`ros_support.qos_for`: reliable, depth QUEUE_DEPTH, transient local for
+publisher of the graph (`nodes.lockstep.qos_for`: reliable, depth QUEUE_DEPTH, transient local for
 the latched topics and the lockstep acks, volatile otherwise).
 Each message goes to the MCAP with log time = the latest /clock received (0 before the first)
 and publish time = its own leading `stamp`, read from the CDR bytes.

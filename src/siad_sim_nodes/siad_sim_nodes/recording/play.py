@@ -2,7 +2,7 @@
 
 Messages go out in log-time order as the recorded CDR bytes (rclpy publishes serialized bytes
 as they are), each on a publisher of its recorded type with the QoS of the live graph
-(`ros_support.qos_for`: reliable, depth QUEUE_DEPTH, transient local where latched).
+(`nodes.lockstep.qos_for`: reliable, depth QUEUE_DEPTH, transient local where latched).
 
 Sim time: if the recording holds /clock, its messages go out again at their place in log-time
 order (each message's log time is the latest /clock the recorder had seen), so subscribers on
