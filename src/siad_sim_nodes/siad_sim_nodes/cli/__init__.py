@@ -39,6 +39,9 @@ def main(argv=None) -> int:
         return exc.code if isinstance(exc.code, int) else 2
     try:
         return args.handler(args)
+    except BrokenPipeError:  # the reader of stdout went away (`siad-sim bag info BAG | head -1`)
+        _silence_stdout()
+        return 0
     except ConfigurationError as exc:
         sys.stderr.write(f"siad-sim {args.command}: error: {exc}\n")
         return 2
@@ -51,6 +54,12 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"siad-sim {args.command}: interrupted\n")
         return 130
+    except RecursionError:
+        sys.stderr.write(f"siad-sim {args.command}: error: input nested too deeply\n")
+        return 2
+    except MemoryError:
+        sys.stderr.write(f"siad-sim {args.command}: error: out of memory\n")
+        return 1
     except Exception as exc:  # last resort: one line, never a traceback unless debugging
         if os.environ.get("SIAD_SIM_DEBUG"):
             raise
@@ -59,3 +68,11 @@ def main(argv=None) -> int:
             "(set SIAD_SIM_DEBUG=1 for a traceback)\n"
         )
         return 1
+
+
+def _silence_stdout() -> None:
+    """Later writes (and the flush at exit) go to /dev/null instead of failing again."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):  # stdout is not a file (captured)
+        pass

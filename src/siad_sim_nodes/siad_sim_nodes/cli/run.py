@@ -25,7 +25,7 @@ def recorded_params_file(bag_path) -> Path:
 
 def replay_differences(recorded_bag, replay_out):
     """Differences between the recorded deploy commands and the replayed deploy logic's."""
-    from ..recording.bag import open_bag
+    from ..recording import open_bag
 
     bag = open_bag(recorded_bag)
     names = {1: "SIAD_DEPLOY", 2: "PARACHUTE_DEPLOY"}
@@ -71,9 +71,10 @@ def cmd_run(args) -> int:
 
     overrides = scenario_overrides(args)
     if args.replay_sensors:
-        from ..recording.bag import open_bag
+        from ..recording import open_bag
 
-        open_bag(args.replay_sensors)  # a clear exit-2 error for a bad recording, before starting
+        # a clear exit-2 error for a bad or damaged recording, before anything starts
+        open_bag(args.replay_sensors, verify=True)
         if args.scenario:
             spec = load_run_spec(args.scenario, overrides)
         else:

@@ -21,7 +21,6 @@ There is no `ros2 launch` here, so this module does its job:
 from __future__ import annotations
 
 import ctypes
-import fcntl
 import json
 import os
 import signal
@@ -35,9 +34,10 @@ import yaml
 
 from ..config import schema
 from ..config.rosparams import fsw_parameters, schema_parameters
-from ..errors import ConfigurationError, FlightSoftwareError, SiadSimError
+from ..errors import ConfigurationError, FlightSoftwareError
 from ..interface import topics
 from ..interface.contract import READY_STEP
+from .domains import DomainLock
 
 SIM_NODES = ("clock", "trajectory", "aero", "attitude", "sensors")
 NODE_NAMES = {
@@ -74,9 +74,6 @@ REPLAY_SUBSCRIBERS = {
     topics.VEHICLE_EVENTS: ("supervisor",),
     topics.STEP_ACK: ("clock",),
 }
-DOMAIN_RANGE = range(50, 102)
-"""Domains of automatic runs. ROS 2 advises 0-101 on Linux (higher ids map to UDP ports in the
-ephemeral range); 1-49 are left to tests and users that pin a domain (--ros-domain)."""
 
 
 @dataclass
@@ -259,37 +256,6 @@ class Supervisor:
         self.context.try_shutdown()
 
 
-class DomainLock:
-    """Holds a ROS domain id for this run: one lock file per domain under /tmp."""
-
-    def __init__(self, wanted: int | None = None):
-        directory = Path("/tmp/siad-sim-domains")
-        directory.mkdir(exist_ok=True)
-        start = os.getpid() % len(DOMAIN_RANGE)
-        candidates = (
-            [wanted]
-            if wanted is not None
-            else [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
-        )
-        for domain in candidates:
-            handle = open(directory / f"{domain}.lock", "w")
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                handle.close()
-                continue
-            self.domain, self._handle = domain, handle
-            return
-        if wanted is not None:
-            raise ConfigurationError(
-                f"--ros-domain {wanted}: another siad-sim run holds it; accepted is a free domain id"
-            )
-        raise SiadSimError(f"no free ROS domain in {DOMAIN_RANGE.start}-{DOMAIN_RANGE.stop - 1}")
-
-    def release(self):
-        self._handle.close()
-
-
 def _die_with_parent():
     """preexec_fn: SIGTERM the child if this process dies, and give it its own process group."""
     libc = ctypes.CDLL("libc.so.6", use_errno=True)
@@ -423,7 +389,8 @@ class Run:
             self.children.append(Child(name, nodes, process, log))
 
     def child(self, name):
-        return next(c for c in self.children if c.name == name)
+        """The child process NAME, or None if it was not started (a fault before it)."""
+        return next((c for c in self.children if c.name == name), None)
 
     @staticmethod
     def signal(children, signum):
@@ -528,6 +495,9 @@ class Run:
                 signal.SIGINT,
                 grace=15.0,
             )
+            recorder = self.child("recorder")
+            if fault is None and recorder is not None and recorder.process.returncode not in (0, None):
+                fault = self.describe_exit(recorder, recorder.process.returncode)  # e.g. the disk is full
         finally:
             self.kill_all()
             for s, h in handlers.items():
@@ -619,7 +589,8 @@ class Run:
                 received.get(t, 0) >= n for t, n in published.items() if t in topics.TYPES
             ):
                 return True
-            if self.child("recorder").process.poll() is not None:
+            recorder = self.child("recorder")
+            if recorder is None or recorder.process.poll() is not None:
                 return False
             self.supervisor.spin(0.05)
         return False
