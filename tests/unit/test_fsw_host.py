@@ -6,6 +6,7 @@ issues at fixed ticks) and from the built-in logic's own state machine, run dire
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import replace
@@ -239,3 +240,44 @@ def test_the_fingerprint_is_the_hash_of_what_runs(tmp_path):
     assert fingerprint(BUILTIN) and fingerprint("team_fsw.rule:TeamRule")
     assert fingerprint(None, ("python", str(rule))) == fingerprint(f"{rule}:Rule")
     assert Path(rule).exists()
+
+
+def test_fsw_check_passes_the_builtin_logic_and_the_example_rule(capsys):
+    for software in ("builtin", "team_fsw.rule:TeamRule"):
+        assert cli.main(["fsw", "check", software, "--engine", "in-process", "--json"]) == 0
+        verdict = json.loads(capsys.readouterr().out)
+        assert verdict["held"] and not verdict["failed"]
+        clauses = {row["clause"] for row in verdict["rows"]}
+        assert {
+            "commands latched (each kind once)",
+            "no parachute before the SIAD",
+            "identical on a rerun",
+        } <= clauses
+        assert {row["case"] for row in verdict["rows"]} == {
+            "nominal",
+            "dropout",
+            "frozen_alpha",
+            "mach_bias_step",
+            "late_start",
+            "rerun",
+        }
+
+
+@pytest.mark.parametrize(
+    "variant, clause",
+    [
+        ("Twice", "commands latched (each kind once)"),
+        ("ChuteFirst", "no parachute before the SIAD"),
+        ("Garbage", "every command field in range"),
+        ("Raising", "ran to the end without a fault"),
+        ("Jittery", "identical on a rerun"),
+    ],
+)
+def test_fsw_check_names_the_failing_clause_of_a_broken_variant(capsys, variant, clause):
+    code = cli.main(
+        ["fsw", "check", f"{PLUGINS}:{variant}", "--engine", "in-process", "--only", "nominal", "--json"]
+    )
+    verdict = json.loads(capsys.readouterr().out)
+    assert code == 1 and not verdict["held"]
+    failed = {row["clause"] for row in verdict["rows"] if row["result"] == "FAILED"}
+    assert clause in failed, failed

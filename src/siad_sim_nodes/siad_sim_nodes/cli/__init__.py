@@ -12,10 +12,10 @@ import os
 import sys
 
 from ..errors import ConfigurationError, IntegrationError, SiadSimError
-from . import batch, campaign, case, recording, run, visualization
+from . import batch, campaign, case, fsw, recording, run, visualization
 from .args import OneLineParser
 
-COMMAND_MODULES = (case, run, batch, recording, visualization, campaign)
+COMMAND_MODULES = (case, run, batch, recording, visualization, campaign, fsw)
 
 
 def build_parser() -> OneLineParser:

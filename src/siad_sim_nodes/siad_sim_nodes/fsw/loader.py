@@ -39,6 +39,16 @@ def _first_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
+def _with_workspace_packages() -> None:
+    """Make the packages built in ros_ws importable (a team's package next to siad_msgs), also
+    when this process did not start in the ROS environment (the in-process engine)."""
+    from ..graph.rosenv import install_python_paths
+
+    for path in install_python_paths():
+        if path not in sys.path:
+            sys.path.append(path)
+
+
 def load_plugin_class(spec: str) -> type[DeployLogic]:
     """The DeployLogic subclass SPEC names (cached per process)."""
     spec = BUILTIN_CLASS if spec == BUILTIN else spec
@@ -59,6 +69,7 @@ def load_plugin_class(spec: str) -> type[DeployLogic]:
             sys.modules[module_name] = module
             loader_spec.loader.exec_module(module)
         else:
+            _with_workspace_packages()
             module = importlib.import_module(target)
     except ConfigurationError:
         raise
@@ -107,6 +118,7 @@ def fingerprint(spec: str | None, command: tuple[str, ...] | None = None) -> str
             files = [Path(target)]
         else:
             try:
+                _with_workspace_packages()
                 module = importlib.import_module(target.split(".")[0])
             except Exception:
                 return ""

@@ -20,6 +20,20 @@ def repository_root() -> Path:
     return Path(__file__).resolve().parents[4]
 
 
+def install_python_paths() -> list[str]:
+    """The site-packages of the colcon-built packages of ros_ws (siad_msgs, team_fsw, ...), but
+    siad_sim_nodes, which comes from the editable install."""
+    install = repository_root() / "ros_ws" / "install"
+    if not install.is_dir():
+        return []
+    paths = [
+        p / "lib" / "python3.11" / "site-packages"
+        for p in sorted(install.iterdir())
+        if p.is_dir() and p.name != "siad_sim_nodes"
+    ]
+    return [str(p) for p in paths if p.is_dir()]
+
+
 def ros_environment(base: dict | None = None) -> dict:
     env = dict(os.environ if base is None else base)
     root = repository_root()
