@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 
 from ..errors import ConfigurationError, IntegrationError, SiadSimError
 from . import batch, campaign, case, fsw, recording, run, visualization
@@ -32,6 +33,8 @@ def build_parser() -> OneLineParser:
 
 def main(argv=None) -> int:
     """Run the command line (ARGV, default sys.argv[1:]); returns the exit status."""
+    # the command's start, kept across the re-exec into the ROS environment (graph/rosenv.py)
+    os.environ.setdefault("SIAD_SIM_T0", repr(time.monotonic()))
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -95,6 +96,7 @@ def cmd_run(args) -> int:
         rerun=args.rerun,
         write_rrd=not args.no_rrd,
         settings=run_settings(args),
+        started=float(os.environ.get("SIAD_SIM_T0", time.monotonic())),
         quiet=args.json,
         ros_domain=args.ros_domain,
         replay_sensors=args.replay_sensors,

@@ -87,6 +87,7 @@ class RunOptions:
     replay_sensors: str | None = None  # a recording whose AirData feeds the deploy logic
     extra_env: dict = field(default_factory=dict)
     settings: dict = field(default_factory=dict)  # run.* schema keys -> value (default: the schema's)
+    started: float | None = None  # time.monotonic() when the command started (for the timing)
 
     def setting(self, key: str):
         """A run.* setting (config/schema.py): the given value, else the schema's default."""
@@ -225,6 +226,11 @@ class Supervisor:
             depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
         )
         self.node.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self._status, status_qos)
+        from rosgraph_msgs.msg import Clock
+
+        self.last_clock: float | None = None  # monotonic time of the latest /clock step
+        self.first_clock: float | None = None  # ... and of step 0
+        self.node.create_subscription(Clock, topics.CLOCK, self._clock, qos_for(topics.CLOCK), raw=True)
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
 
@@ -232,6 +238,20 @@ class Supervisor:
         self.events.append(msg)
         if self.on_event:
             self.on_event(msg)
+
+    def _clock(self, _data):
+        self.last_clock = time.monotonic()
+        if self.first_clock is None:
+            self.first_clock = self.last_clock
+
+    def clock_stalled(self, limit_s: float) -> str | None:
+        """A fault if sim time started and has not advanced for LIMIT_S of wall time."""
+        if self.last_clock is None or time.monotonic() - self.last_clock <= limit_s:
+            return None
+        return (
+            f"the clock has not advanced for {time.monotonic() - self.last_clock:.1f} s of wall time "
+            "(its process hangs)"
+        )
 
     def _status(self, msg):
         self.recorder_counts = dict(zip(msg.topics, msg.counts))
@@ -254,6 +274,15 @@ class Supervisor:
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
+
+
+def process_state(pid: int) -> str:
+    """The state letter of process PID (R, S, D, T, Z, ...; '' if it is gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return ""
 
 
 def _die_with_parent():
@@ -329,6 +358,16 @@ class Run:
         self.fsw_node = self.fsw_socket.discover(self.supervisor.spin, self.start_deadline, self._alive)
         return self.fsw_node
 
+    def stall_limit_s(self) -> float:
+        """Wall seconds without a new /clock step after which the clock's process is hung: the
+        ack timeout (a participant would have been reported by then) plus 0.5 s, or two paced
+        steps if those are longer."""
+        limit = self.options.setting("run.ack_timeout_s") + 0.5
+        factor = self.options.setting("run.realtime_factor")
+        if factor is not None:
+            limit = max(limit, 2.0 * self.spec.case.dt / factor)
+        return limit
+
     def node_name(self, key: str) -> str:
         return self.fsw_node if key == "fsw" else NODE_NAMES[key]
 
@@ -393,13 +432,14 @@ class Run:
         return next((c for c in self.children if c.name == name), None)
 
     @staticmethod
-    def signal(children, signum):
+    def signal(children, signum, by_name=None):
         for c in children:
             if c.process.poll() is None:
-                c.process.send_signal(signum)
+                c.process.send_signal((by_name or {}).get(c.name, signum))
 
-    def stop(self, children, signum, grace=5.0):
-        self.signal(children, signum)
+    def stop(self, children, by_name, signum, grace=5.0):
+        """Signal CHILDREN (BY_NAME: a child's own signal), wait up to GRACE s, then kill."""
+        self.signal(children, signum, by_name)
         deadline = time.monotonic() + grace
         for c in children:
             try:
@@ -407,6 +447,15 @@ class Run:
             except subprocess.TimeoutExpired:
                 c.process.kill()
                 c.process.wait()
+
+    def stopped(self) -> list[Child]:
+        """Children frozen by SIGSTOP or SIGTSTP (state T in /proc)."""
+        return [c for c in self.children if c.process.poll() is None and process_state(c.process.pid) in "Tt"]
+
+    def kill_stopped(self) -> None:
+        for c in self.stopped():
+            c.process.kill()
+            c.process.wait()
 
     def kill_all(self):
         for c in self.children:
@@ -439,6 +488,7 @@ class Run:
         env.update(self.options.extra_env)
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         started = time.monotonic()
+        self.marks = {"command": self.options.started or started}
         fault = None
         published = {}
         stats_dir.mkdir(parents=True, exist_ok=True)
@@ -474,13 +524,17 @@ class Run:
                     + "\n"
                 )
                 fault = self.supervise(stats_dir)
+                self.marks["end"] = time.monotonic()
             except _StartFault as exc:
                 fault = str(exc)
             except FlightSoftwareError as exc:
                 fault = str(exc)
-            sim = [c for c in self.children if c.name not in ("recorder", "rerun_bridge")]
-            self.signal(sim, signal.SIGINT)  # phase 1: write stats, keep serving the recorder
-            published = self.published_counts(self.wait_for_stats(stats_dir, sim))
+            sim = [c for c in self.children if c.name not in ("recorder", "rerun_bridge", "fsw")]
+            team = [c for c in self.children if c.name == "fsw"]
+            quick = fault is not None  # a fault or an interrupt: end within about a second
+            self.kill_stopped()  # a frozen process answers no signal
+            self.signal(sim, signal.SIGUSR1)  # phase 1: write stats, keep serving the recorder
+            published = self.published_counts(self.wait_for_stats(stats_dir, sim, 0.5 if quick else 3.0))
             if self.fsw_socket is not None:  # counted by the supervisor, an independent subscriber
                 for topic, n in self.fsw_socket.published().items():
                     published[topic] = published.get(topic, 0) + n
@@ -488,12 +542,14 @@ class Run:
                 published[topics.STEP_ACK] = (
                     published.get(topics.STEP_ACK, 0) + self.supervisor.gate_published
                 )
-            self.wait_for_recorder(published, timeout=3.0 if self.interrupted else 20.0)
-            self.stop(sim, signal.SIGTERM)  # phase 2: exit
+            self.wait_for_recorder(published, timeout=0.5 if quick else 20.0)
+            self.stop(sim + team, {"fsw": signal.SIGINT}, signal.SIGUSR2, grace=1.0 if quick else 5.0)
+            self.kill_stopped()
             self.stop(
                 [c for c in self.children if c.name in ("recorder", "rerun_bridge")],
+                {},
                 signal.SIGINT,
-                grace=15.0,
+                grace=2.5 if quick else 15.0,
             )
             recorder = self.child("recorder")
             if fault is None and recorder is not None and recorder.process.returncode not in (0, None):
@@ -505,6 +561,9 @@ class Run:
             self.events = list(self.supervisor.events)
             self.supervisor.close()
             lock.release()
+        self.marks["stopped"] = time.monotonic()
+        if self.supervisor.first_clock is not None:
+            self.marks["step0"] = self.supervisor.first_clock
         summary = self.summarize(
             stats_dir, bag_dir, published, fault, time.monotonic() - started, lock.domain
         )
@@ -538,9 +597,17 @@ class Run:
                 status = c.process.poll()
                 if status is not None:
                     return self.describe_exit(c, status)
+            frozen = self.stopped()
+            if frozen:
+                c = frozen[0]
+                nodes = ", ".join(self.node_name(n) for n in c.nodes)
+                return f"process '{c.name}' ({nodes}) was stopped (SIGSTOP or SIGTSTP): it answers nothing"
+            stall = self.supervisor.clock_stalled(self.stall_limit_s())
+            if stall:
+                return stall
             self.supervisor.spin(0.02)
 
-    def wait_for_stats(self, stats_dir: Path, children, timeout=3.0) -> Path:
+    def wait_for_stats(self, stats_dir: Path, children, timeout: float) -> Path:
         """Until every node of the living CHILDREN has written its stats (phase 1)."""
         wanted = [
             stats_dir / f"{n}.json"

@@ -102,6 +102,7 @@ def build_summary(
         "steps": last_step + 1,
         "wall_time_s": run_wall,
         "total_wall_time_s": wall,
+        "timing": timing(getattr(run, "marks", {})),
         "real_time_factor": (sim_time / run_wall) if run_wall else None,
         "messages": {t: published[t] for t in sorted(published)},
         "recorded": {t: recorded[t] for t in sorted(recorded)},
@@ -181,4 +182,19 @@ def attitude_model(events: list, times, alphas) -> dict:
         "ends_s": None if end is None else end["sim_time_s"],
         "ends_because": None if end is None else "parachute command (outside the pitch model after it)",
         "max_abs_alpha_deg": finite,
+    }
+
+
+def timing(marks: dict) -> dict:
+    """Where the wall time of a run went, s: from the command to step 0 (processes, imports,
+    discovery, matching), step 0 to the end of lockstep, and from there to the exit of the last
+    process (the two-phase shutdown)."""
+
+    def span(a: str, b: str):
+        return marks[b] - marks[a] if a in marks and b in marks else None
+
+    return {
+        "to_step0_s": span("command", "step0"),
+        "lockstep_s": span("step0", "end"),
+        "shutdown_s": span("end", "stopped"),
     }

@@ -42,6 +42,20 @@ from ..interface import layouts, topics
 from ..interface.messages import message_class
 from .parameters import declare_plumbing, declare_schema_parameters
 
+
+def _process_started() -> float:
+    """time.monotonic() at which this process started (from /proc: clock ticks since boot)."""
+    try:
+        with open("/proc/self/stat") as handle:
+            ticks = int(handle.read().rsplit(")", 1)[1].split()[19])
+        return ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return math.nan
+
+
+PROCESS_STARTED = _process_started()
+IMPORTED = time.monotonic()  # when the lockstep base (and with it rclpy) was imported
+
 READY_STEP = 2**64 - 1
 """StepAck.step value meaning: this node is connected and ready for step 0."""
 
@@ -143,6 +157,7 @@ class LockstepNode(Node):
         )
         self.expected_subscribers = dict(_parse_expected(e) for e in expected if e)
         self.stats_file = declare_plumbing(self, "stats_file", "", "a file path, or '' for none")
+        self.startup = {"created": time.monotonic()}  # monotonic s: when it was created, READY
         self.published: Counter = Counter()
         self.busy_seconds = 0.0
         self.steps_done = 0
@@ -208,13 +223,20 @@ class LockstepNode(Node):
     def _check_ready(self, *_):
         if self._ready_sent:
             return
+        publishers = {**self._topic_publishers, topics.STEP_ACK: self._ack_pub}
+        waiting = False
         for topic, count in self.expected_subscribers.items():
-            pub = self._topic_publishers.get(topic)
-            if pub is not None and pub.get_subscription_count() < count:
-                return
-        if self._ack_pub.get_subscription_count() < self.expected_subscribers.get(topics.STEP_ACK, 0):
+            pub = publishers.get(topic)
+            if pub is None:
+                continue
+            if pub.get_subscription_count() < count:
+                waiting = True
+            elif f"matched {topic}" not in self.startup:  # when each publisher was matched
+                self.startup[f"matched {topic}"] = time.monotonic()
+        if waiting:
             return
         self._ready_sent = True
+        self.startup["ready"] = time.monotonic()
         self._ready_timer.cancel()
         self._ack_pub.publish(StepAck(step=READY_STEP, next_step=0, node=self.get_name()))
         self.published[topics.STEP_ACK] += 1
@@ -229,6 +251,7 @@ class LockstepNode(Node):
             "published": dict(self.published),
             "busy_seconds": self.busy_seconds,
             "steps": self.steps_done,
+            "startup": {"process": PROCESS_STARTED, "imported": IMPORTED, **self.startup},
         }
         stats.update(self.extra_stats())
         os.makedirs(os.path.dirname(self.stats_file) or ".", exist_ok=True)
@@ -266,6 +289,12 @@ def _expected_entry_ok(entry: str) -> bool:
     return bool(sep) and topic.startswith("/") and count.strip().isdigit()
 
 
+PHASE_STATS = "SIGUSR1"
+"""The orchestrator's shutdown phase 1: write the stats (published counts), keep serving."""
+PHASE_EXIT = "SIGUSR2"
+"""The orchestrator's phase 2: exit now (the recorder holds every published message)."""
+
+
 def run_nodes(node_factories, args=None) -> int:
     """Create the nodes, spin them on one EventsExecutor, write their stats, exit on request.
 
@@ -275,12 +304,15 @@ def run_nodes(node_factories, args=None) -> int:
     at 100 Hz run many times faster than real time.
 
     Shutdown is two-phase, so that no reliable sample dies with its writer before
-    the recorder has it: the first SIGINT or SIGTERM writes every node's stats
-    (published counts) and keeps spinning, serving retransmissions; the second
-    ends the process. The orchestrator sends the second once the recorder holds
-    every published message. A node fault (exception in a callback) writes the
-    stats and ends the process at once. Exit status: 0 on a requested shutdown,
-    2 on a parameter error, 1 on a node fault.
+    the recorder has it: SIGUSR1 (from the orchestrator) writes every node's stats
+    (published counts) and keeps spinning, serving retransmissions; SIGUSR2 ends the
+    process. The orchestrator sends SIGUSR2 once the recorder holds every published
+    message. SIGINT or SIGTERM -- from anyone else: a user, a test, a supervisor --
+    writes the stats and ends the process at once, with status 128 + the signal, so
+    that the orchestrator reports which process was stopped. A node fault (exception
+    in a callback) writes the stats and ends the process at once. Exit status: 0 on
+    the orchestrator's shutdown, 2 on a parameter error, 1 on a node fault, 130/143 on
+    SIGINT/SIGTERM.
     """
     import signal
 
@@ -291,9 +323,10 @@ def run_nodes(node_factories, args=None) -> int:
     from rclpy.task import Future
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    requests = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda number, frame: requests.append(number))
+    requests: list[int] = []
+    for name in ("SIGINT", "SIGTERM", PHASE_STATS, PHASE_EXIT):
+        signal.signal(getattr(signal, name), lambda number, frame: requests.append(number))
+    stop_now = {signal.SIGINT, signal.SIGTERM, getattr(signal, PHASE_EXIT)}
     nodes = []
     status = 0
     stats_written = False
@@ -316,20 +349,28 @@ def run_nodes(node_factories, args=None) -> int:
         # spin_until_future_complete stays in the executor's C++ loop between callbacks
         # (a Python spin_once loop cost ~30 us per callback more, measured in a profile);
         # the timeout returns to Python for signals. Without a timeout, the EventsExecutor
-        # of rclpy 9.1.2 dispatches nothing.
-        while rclpy.ok() and len(requests) < 2:
+        # of rclpy 9.1.2 dispatches nothing. Once `done` is complete (the clock finished),
+        # spin_until_future_complete returns at once: spin_once then, or the loop spins hot.
+        while rclpy.ok() and not stop_now & set(requests):
             if requests and not stats_written:
                 write_all_stats()
                 stats_written = True
-            executor.spin_until_future_complete(done, timeout_sec=0.2)
+            if done.done():
+                executor.spin_once(timeout_sec=0.05)
+            else:
+                executor.spin_until_future_complete(done, timeout_sec=0.2)
             if done.done() and not stats_written:  # the clock finished: report at once
                 write_all_stats()
                 stats_written = True
+        stopped = [n for n in requests if n in (signal.SIGINT, signal.SIGTERM)]
+        if stopped:
+            status = 128 + stopped[0]
+            sys.stderr.write(f"siad-sim node process stopped by {signal.Signals(stopped[0]).name}\n")
     except ParameterError as exc:
         sys.stderr.write(f"{exc}\n")
         status = 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        status = 0
+        status = 130
     except NodeFault as exc:  # a fault in a node: one clear line, the run reports it
         sys.stderr.write(f"siad-sim node fault in {exc.node_name}: {exc}\n")
         if os.environ.get("SIAD_SIM_DEBUG"):
