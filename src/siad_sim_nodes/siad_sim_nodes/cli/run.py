@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import ConfigurationError, UsageError
+from ..errors import RecordingError, SiadSimError, UsageError
 from .args import add_run_settings, add_scenario_options, int_in_range, run_settings, scenario_overrides
 
 
@@ -107,6 +107,8 @@ def cmd_run(args) -> int:
             f"siad-sim run: SIAD {spec.case.siad or 'none'}, {1 / spec.case.dt:g} Hz, {mode}, "
             f"recording to {out}"
         )
+    from ..graph.orchestrator import write_summary
+
     summary = Run(spec, options).execute()
     if args.replay_sensors and summary["status"] == "ok":
         recorded, replayed, differences = replay_differences(args.replay_sensors, out)
@@ -115,24 +117,28 @@ def cmd_run(args) -> int:
             "replayed_commands": replayed,
             "differences": differences,
         }
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_summary(out, summary)
         if not args.json:
             print_replay(summary["replay"])
         if args.json:
             print(json.dumps(summary))
         return 0 if not differences else 1
+    summary["rrd"] = summary["rrd_error"] = None
     if options.write_rrd and summary["recording_error"] is None and summary["steps"] > 0:
         try:
             summary["rrd"] = write_run_rrd(out)
-        except ConfigurationError as exc:
+        except SiadSimError as exc:  # a bad bag, a full disk: the summary says so, exit status 1
             summary["rrd_error"] = str(exc)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_summary(out, summary)
     if args.json:
         print(json.dumps(summary))
     else:
         print_run_summary(summary)
     if summary["status"] == "interrupted":
         return 130
+    if summary["rrd_error"] is not None:
+        sys.stderr.write(f"siad-sim run: error: run.rrd: {summary['rrd_error']}\n")
+        return 1
     return 0 if summary["status"] == "ok" else 1
 
 
@@ -153,12 +159,23 @@ def print_replay(replay):
 
 
 def write_run_rrd(out):
-    try:
-        from ..visualization.replay import replay_bag
-    except ImportError:
-        return None
+    """DIR/run.rrd, written to a temporary file and renamed: never a truncated .rrd."""
+    import os
+
+    from ..visualization.replay import replay_bag
+
     path = out / "run.rrd"
-    replay_bag(out / "bag", rrd_path=path)
+    tmp = out / ".run.rrd.tmp"
+    try:
+        replay_bag(out / "bag", rrd_path=tmp)
+        if not tmp.is_file() or tmp.stat().st_size == 0:
+            raise RecordingError(f"{path}: the Rerun recording came out empty")
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot write ({exc.strerror or type(exc).__name__})") from None
+    finally:
+        if tmp.exists():
+            tmp.unlink()
     return str(path)
 
 

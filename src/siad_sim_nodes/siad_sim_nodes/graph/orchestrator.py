@@ -21,6 +21,7 @@ There is no `ros2 launch` here, so this module does its job:
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import json
 import os
 import signal
@@ -35,6 +36,7 @@ import yaml
 from ..config import schema
 from ..config.rosparams import fsw_parameters, schema_parameters
 from ..errors import ConfigurationError, FlightSoftwareError
+from ..fileio import write_atomic
 from ..interface import topics
 from ..interface.contract import READY_STEP
 from .domains import DomainLock
@@ -160,6 +162,35 @@ def node_parameters(
     order = [*NODE_NAMES.values(), "siad_recorder", "siad_rerun_bridge"]
     ordered = sorted(params, key=lambda n: order.index(n) if n in order else len(order))
     return {name: {"ros__parameters": params[name]} for name in ordered}
+
+
+def write_summary(out: Path, summary: dict) -> None:
+    """DIR/summary.json, atomically; a failed write raises RecordingError (exit status 1)."""
+    write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+
+
+class OutLock:
+    """Holds the run folder for one run: DIR/.siad-sim.lock, locked while the run lives, so
+    that a second run on the same --out stops at once (exit 2) instead of mixing files."""
+
+    def __init__(self, out: Path):
+        self.path = out / ".siad-sim.lock"
+        try:
+            self._handle = open(self.path, "w")
+        except OSError as exc:
+            raise ConfigurationError(
+                f"--out {out}: cannot write there ({exc.strerror}); accepted is a writable folder"
+            ) from None
+        try:
+            fcntl.flock(self._handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._handle.close()
+            raise ConfigurationError(
+                f"--out {out}: another siad-sim run is using it; accepted is a folder no run is using"
+            ) from None
+
+    def release(self) -> None:
+        self._handle.close()
 
 
 def fsw_environment(spec, lockstep: bool) -> dict:
@@ -469,7 +500,19 @@ class Run:
 
     # -- the run -------------------------------------------------------------------------------------
     def execute(self) -> dict:
-        self.out.mkdir(parents=True, exist_ok=True)
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ConfigurationError(
+                f"--out {self.out}: cannot create it ({exc.strerror}); accepted is a writable folder"
+            ) from None
+        out_lock = OutLock(self.out)
+        try:
+            return self._execute()
+        finally:
+            out_lock.release()
+
+    def _execute(self) -> dict:
         stats_dir, bag_dir = self.out / "stats", self.out / "bag"
         if bag_dir.exists() and any(bag_dir.iterdir()):
             raise ConfigurationError(
@@ -499,17 +542,19 @@ class Run:
                 for s in handlers:
                     signal.signal(s, self._on_signal)
                 fsw_node = self.start_flight_software(env, lock.domain)
-                params_file.write_text(
+                write_atomic(
+                    params_file,
                     yaml.safe_dump(
                         node_parameters(self.spec, self.options, stats_dir, bag_dir, fsw_node),
                         sort_keys=False,
-                    )
+                    ),
                 )
                 self.start(env, params_file)
                 if self.fsw_socket is not None:
                     self.fsw_socket.check(self.supervisor.spin, self.start_deadline, self._alive)
                     self.supervisor.open_start_gate()
-                (self.out / "processes.json").write_text(
+                write_atomic(
+                    self.out / "processes.json",
                     json.dumps(
                         {
                             "ros_domain": lock.domain,
@@ -521,7 +566,7 @@ class Run:
                         },
                         indent=2,
                     )
-                    + "\n"
+                    + "\n",
                 )
                 fault = self.supervise(stats_dir)
                 self.marks["end"] = time.monotonic()
@@ -534,7 +579,7 @@ class Run:
             quick = fault is not None  # a fault or an interrupt: end within about a second
             self.kill_stopped()  # a frozen process answers no signal
             self.signal(sim, signal.SIGUSR1)  # phase 1: write stats, keep serving the recorder
-            published = self.published_counts(self.wait_for_stats(stats_dir, sim, 0.5 if quick else 3.0))
+            published = self.published_counts(self.wait_for_stats(stats_dir, sim, 0.3 if quick else 3.0))
             if self.fsw_socket is not None:  # counted by the supervisor, an independent subscriber
                 for topic, n in self.fsw_socket.published().items():
                     published[topic] = published.get(topic, 0) + n
@@ -567,7 +612,7 @@ class Run:
         summary = self.summarize(
             stats_dir, bag_dir, published, fault, time.monotonic() - started, lock.domain
         )
-        (self.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_summary(self.out, summary)
         return summary
 
     def _on_signal(self, signum, frame):
@@ -603,7 +648,13 @@ class Run:
                 nodes = ", ".join(self.node_name(n) for n in c.nodes)
                 return f"process '{c.name}' ({nodes}) was stopped (SIGSTOP or SIGTSTP): it answers nothing"
             stall = self.supervisor.clock_stalled(self.stall_limit_s())
-            if stall:
+            if stall:  # a process on its way out explains a stall better: give it a moment
+                deadline = time.monotonic() + 0.3
+                while time.monotonic() < deadline:
+                    exited = next((c for c in self.children if c.process.poll() is not None), None)
+                    if exited is not None:
+                        return self.describe_exit(exited, exited.process.returncode)
+                    time.sleep(0.02)
                 return stall
             self.supervisor.spin(0.02)
 
@@ -634,7 +685,13 @@ class Run:
             where = tail.split(" in ", 1)[1].split(":", 1)[0] if "node fault in " in tail else child.name
             exited = f"process '{child.name}' exited with status {status}"
             return f"{tail.split(marker, 1)[1]} (detected by {where}; {exited})"
-        return f"process '{child.name}' ({nodes}) exited with status {status}: {tail}"
+        if status < 0:
+            how = f"was killed by {signal.Signals(-status).name}"
+        elif status > 128 and status - 128 in signal.valid_signals():
+            how = f"exited with status {status} ({signal.Signals(status - 128).name})"
+        else:
+            how = f"exited with status {status}"
+        return f"process '{child.name}' ({nodes}) {how}: {tail}".rstrip(": ")
 
     def published_counts(self, stats_dir: Path) -> dict:
         counts: dict = {}
