@@ -27,6 +27,7 @@ DATA_DIR = data_path("aeroshell_static.csv").parent
 PACKAGED = sorted(p.name for p in DATA_DIR.glob("*.csv"))
 STATIC = ("aeroshell_static.csv", "isotensoid_static.csv", "tension_cone_static.csv")
 GRID = ("msl_composite_cmq.csv",)
+ANGLE = ("aeroshell_large_alpha.csv",)  # indexed by alpha only (the large-angle static model)
 # The simulated flight starts at Mach 6 (paper Table 1) and runs to Mach 0.8 (EndConditions);
 # the tables must cover the brief's 0.5-6.5 or say what happens outside.
 MACH_SPAN = (0.5, 6.5)
@@ -42,8 +43,8 @@ GOOD_HEADER = """# title: test table
 
 
 def test_every_packaged_table_is_known_to_these_tests():
-    """A new table must be added to STATIC or GRID so that its checks below run."""
-    assert set(PACKAGED) == set(STATIC) | set(GRID)
+    """A new table must be added to STATIC, GRID or ANGLE so that its checks below run."""
+    assert set(PACKAGED) == set(STATIC) | set(GRID) | set(ANGLE)
 
 
 @pytest.mark.parametrize("name", PACKAGED)
@@ -79,7 +80,7 @@ def test_grid_table_loads_as_a_full_monotone_grid(name):
     assert grid.alpha_deg[0] == 0.0  # indexed by |alpha|
 
 
-@pytest.mark.parametrize("name", PACKAGED)
+@pytest.mark.parametrize("name", STATIC + GRID)
 def test_stated_mach_range_matches_the_data(name):
     """The extrapolation line names a Mach range ('outside Mach A-B'); it must be the table's."""
     table = read_table(data_path(name))
@@ -87,6 +88,19 @@ def test_stated_mach_range_matches_the_data(name):
     assert match, table.metadata["extrapolation"]
     mach = table.column("mach")
     assert (float(match.group(1)), float(match.group(2))) == (mach.min(), mach.max())
+
+
+@pytest.mark.parametrize("name", ANGLE)
+def test_angle_table_states_its_alpha_range_and_grid(name):
+    """The large-angle table's extrapolation line names its end ('beyond A deg'), its alpha
+    grid is uniform from 0 and the step is the one its header states."""
+    table = read_table(data_path(name), require_provenance=True)
+    alpha = table.column("alpha_deg")
+    end = re.search(r"beyond ([0-9.]+) deg", table.metadata["extrapolation"])
+    step = re.search(r"([0-9.]+) deg steps", table.metadata["source.alpha_deg"])
+    assert alpha[0] == 0.0 and float(end.group(1)) == pytest.approx(alpha.max())
+    np.testing.assert_allclose(np.diff(alpha), float(step.group(1)), rtol=0, atol=1e-9)
+    assert table.metadata["reconstructed"].startswith("no")  # a formula, said plainly
 
 
 def test_cmq_header_states_the_alpha_grid_it_has():

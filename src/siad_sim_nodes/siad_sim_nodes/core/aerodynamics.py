@@ -17,19 +17,37 @@ each column (the paper's sources, MER ballistic range and Hill's flexible-SIAD
 database, are not public; the tables say how they were reconstructed).
 Coefficients are per radian and referenced to the configuration's own
 reference diameter.
+
+Large angles of attack (the `newtonian` static model). The paper's Eq. (4) is
+linear: C_m = C_m_alpha alpha, C_L = C_L_alpha alpha. `newtonian_forebody`
+integrates modified-Newtonian pressure, Cp = Cp_max sin^2(theta) on windward
+surface and 0 in its shadow, over the 70 deg sphere-cone forebody at any alpha
+(the closed forms above are exact up to alpha = 70 deg, where the first
+generator of the cone turns leeward). The backshell is not modelled: it would
+only add load once it faces the flow. The table aeroshell_large_alpha.csv holds
+the result to 180 deg, and `StaticShape` turns it into the two shape functions
+the pitch equation needs: the moment shape C_m(alpha) / C_m_alpha (rad; ~alpha
+for small alpha) and the lift-slope ratio C_L'(alpha) / C_L_alpha (~1). Both are
+ratios, so Cp_max (Mach) cancels. For the SIAD-aeroshell configurations no
+large-angle data exist (Hill's database gives slopes): their C_m and C_L are
+extrapolated with the aeroshell's shapes, C_m(alpha) = C_m_alpha,SIAD * shape(alpha)
+-- an assumption, flagged as such (validity.py).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ConfigurationError
 from .atmosphere import GAMMA
-from .tables import MachTable, ScalarInterpolator, data_path, load_mach_table
+from .tables import MachTable, ScalarInterpolator, data_path, load_mach_table, read_table
 
 STATIC_COLUMNS = ("cd", "cl_alpha", "cm_alpha")
+LARGE_ALPHA_TABLE_FILE = "aeroshell_large_alpha.csv"
 
 
 def cp_max(mach: float, gamma: float = GAMMA) -> float:
@@ -89,6 +107,126 @@ def newtonian_lift_drag_slopes(
     return c_a0, c_n_alpha - c_a0
 
 
+def newtonian_forebody(
+    alpha,
+    cp_stagnation: float = 1.84,
+    half_angle_deg: float = 70.0,
+    bluntness: float = 0.5,
+    xcg_over_d: float = 0.3,
+    azimuth_points: int = 720,
+    generator_points: int = 200,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Modified-Newtonian (C_A, C_N, C_m) of a sphere-cone forebody at angles of attack alpha (rad).
+
+    Numerical integration of Cp = cp_stagnation (V.n)^2 over the windward surface (Cp = 0
+    where the surface faces away from the flow): Gauss-Legendre along the nose cap and the
+    cone generator, the midpoint rule in azimuth. Reference area pi r_base^2 and length
+    d = 2 r_base; C_m about the axis point x_cg = xcg_over_d d behind the nose, positive
+    nose up (C_m < 0 for alpha > 0: statically stable). C_A along the axis (positive aft),
+    C_N normal to it (positive for alpha > 0). Matches the closed forms of the module
+    docstring below alpha = half_angle_deg to 1e-6 (tests).
+    """
+    delta = math.radians(half_angle_deg)
+    r_base = 1.0
+    r_nose = bluntness * r_base
+    d = 2.0 * r_base
+    area = math.pi * r_base * r_base
+    nodes, weights = np.polynomial.legendre.leggauss(generator_points)
+    phi = (np.arange(azimuth_points) + 0.5) * 2.0 * math.pi / azimuth_points
+    dphi = 2.0 * math.pi / azimuth_points
+    # nose cap: polar angle theta from the axis, 0 .. 90 deg - delta (tangent to the cone)
+    theta_t = 0.5 * math.pi - delta
+    theta = 0.5 * theta_t * (nodes + 1.0)
+    th, ph = np.meshgrid(theta, phi, indexing="ij")
+    cap_n = (np.cos(th), np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph))
+    cap_x, cap_z = -r_nose + r_nose * cap_n[0], r_nose * cap_n[2]
+    cap_area = r_nose * r_nose * np.sin(th) * (0.5 * theta_t * weights)[:, None] * dphi
+    # cone: local radius r_t .. r_base; the outward normal is at 90 deg - delta to the axis
+    r_t = r_nose * math.cos(delta)
+    x_t = -r_nose + r_nose * math.sin(delta)
+    radius = r_t + 0.5 * (r_base - r_t) * (nodes + 1.0)
+    rr, ph2 = np.meshgrid(radius, phi, indexing="ij")
+    cone_n = (np.full_like(rr, math.sin(delta)), math.cos(delta) * np.cos(ph2), math.cos(delta) * np.sin(ph2))
+    cone_x, cone_z = x_t - (rr - r_t) / math.tan(delta), rr * np.sin(ph2)
+    cone_area = rr * (0.5 * (r_base - r_t) * weights)[:, None] * dphi / math.sin(delta)
+    nx = np.concatenate([cap_n[0].ravel(), cone_n[0].ravel()])
+    nz = np.concatenate([cap_n[2].ravel(), cone_n[2].ravel()])
+    arm_x = np.concatenate([cap_x.ravel(), cone_x.ravel()]) + xcg_over_d * d
+    arm_z = np.concatenate([cap_z.ravel(), cone_z.ravel()])
+    da = np.concatenate([cap_area.ravel(), cone_area.ravel()]) / area
+    alphas = np.atleast_1d(np.asarray(alpha, dtype=float))
+    c_a, c_n, c_m = (np.empty(alphas.size) for _ in range(3))
+    for i, a in enumerate(alphas):
+        # the flow comes from ahead and, for alpha > 0, from +z: impact where n.(cos a, 0, sin a) > 0
+        impact = nx * math.cos(a) + nz * math.sin(a)
+        load = cp_stagnation * np.where(impact > 0.0, impact * impact, 0.0) * da
+        c_a[i] = float(np.sum(load * nx))
+        c_n[i] = float(np.sum(load * nz))
+        # force per element -Cp n; moment about the cg: (arm x F)_y = arm_z F_x - arm_x F_z
+        c_m[i] = float(np.sum(load * (arm_x * nz - arm_z * nx))) / d
+    return c_a, c_n, c_m
+
+
+class StaticShape:
+    """Large-angle shape functions of the static moment and lift (module docstring).
+
+    moment(alpha): C_m(alpha) / C_m_alpha in rad (odd in alpha, ~alpha when small);
+    lift_ratio(alpha): C_L'(alpha) / C_L_alpha (even, 1 at alpha = 0). Linear interpolation
+    on the table's uniform alpha grid, end values held beyond it.
+    """
+
+    def __init__(self, alpha_deg: np.ndarray, moment_shape: np.ndarray, lift_ratio: np.ndarray, source: str):
+        steps = np.diff(alpha_deg)
+        if alpha_deg[0] != 0.0 or not np.allclose(steps, steps[0], rtol=0, atol=1e-9):
+            raise ConfigurationError(f"table {source}: alpha_deg must start at 0 and be uniformly spaced")
+        self.alpha_deg = np.asarray(alpha_deg, dtype=float)
+        self.step_deg = float(steps[0])
+        self.moment_values = [float(v) for v in moment_shape]
+        self.lift_values = [float(v) for v in lift_ratio]
+        self.source = source
+        self._to_index = 1.0 / math.radians(self.step_deg)
+        self._last = len(self.moment_values) - 1
+
+    @classmethod
+    def aeroshell(cls) -> StaticShape:
+        return _packaged_shape()
+
+    def _locate(self, alpha: float) -> tuple[int, float]:
+        x = abs(alpha) * self._to_index
+        if x >= self._last:
+            return self._last - 1, 1.0
+        j = int(x)
+        return j, x - j
+
+    def moment(self, alpha: float) -> float:
+        j, u = self._locate(alpha)
+        m = self.moment_values
+        value = m[j] + u * (m[j + 1] - m[j])
+        return value if alpha >= 0.0 else -value
+
+    def lift_ratio(self, alpha: float) -> float:
+        j, u = self._locate(alpha)
+        v = self.lift_values
+        return v[j] + u * (v[j + 1] - v[j])
+
+    def linear_range_deg(self, tolerance: float = 0.1) -> float:
+        """The largest |alpha| (deg) up to which the linear moment C_m_alpha alpha stays within
+        `tolerance` (relative) of this shape's C_m(alpha)."""
+        alpha = np.radians(self.alpha_deg[1:])
+        ratio = np.asarray(self.moment_values[1:]) / alpha
+        bad = np.nonzero(np.abs(ratio - 1.0) > tolerance)[0]
+        return float(self.alpha_deg[1:][bad[0] - 1]) if bad.size and bad[0] > 0 else float(self.alpha_deg[-1])
+
+
+@functools.cache
+def _packaged_shape() -> StaticShape:
+    path = data_path(LARGE_ALPHA_TABLE_FILE)
+    table = read_table(path, ("alpha_deg", "cm_shape", "lift_slope_ratio"), require_provenance=True)
+    return StaticShape(
+        table.column("alpha_deg"), table.column("cm_shape"), table.column("lift_slope_ratio"), str(path)
+    )
+
+
 @dataclass(frozen=True)
 class StaticCoefficients:
     """Zero-alpha static aerodynamic coefficients of one configuration."""
@@ -118,6 +256,16 @@ class StaticAeroTable:
         mach = np.array([0.0, 100.0])
         values = {"cd": np.full(2, cd), "cl_alpha": np.full(2, cl_alpha), "cm_alpha": np.full(2, cm_alpha)}
         return cls(MachTable("constant", mach, values, {}))
+
+    def scaled(self, cm_alpha: float = 1.0, cl_alpha: float = 1.0) -> StaticAeroTable:
+        """This table with its C_m_alpha and C_L_alpha columns multiplied (TableVariant)."""
+        if cm_alpha == 1.0 and cl_alpha == 1.0:
+            return self
+        values = dict(self.table.values)
+        values["cm_alpha"] = values["cm_alpha"] * cm_alpha
+        values["cl_alpha"] = values["cl_alpha"] * cl_alpha
+        label = f"{self.table.path} (C_m_alpha x {cm_alpha:g}, C_L_alpha x {cl_alpha:g})"
+        return StaticAeroTable(MachTable(label, self.table.mach, values, self.table.metadata))
 
     def __call__(self, mach: float) -> StaticCoefficients:
         return StaticCoefficients(*self._scalar(mach))

@@ -29,12 +29,14 @@ q d / (2 V), with positive values dynamically unstable.
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ConfigurationError
+from .reconstruction import CMQ_ALPHA_GRID_DEG, CMQ_MACH_GRID, TableVariant
 from .tables import GridTable, data_path, load_grid_table
 
 CMQ_TABLE_FILE = "msl_composite_cmq.csv"
@@ -106,6 +108,14 @@ class PitchDampingModel:
         self._values = self.table.values
 
     @classmethod
+    def for_variant(cls, variant: TableVariant) -> PitchDampingModel:
+        """The packaged table, or the table rebuilt from its formula with the variant's
+        free parameters (reconstruction.TableVariant)."""
+        if variant.cmq_is_packaged:
+            return cls()
+        return _variant_model(variant.cmq_part)
+
+    @classmethod
     def constant(cls, cmq: float) -> PitchDampingModel:
         """C_mq independent of Mach and alpha (validation problems)."""
         return cls(
@@ -158,6 +168,18 @@ class PitchDampingModel:
     def curve(self, values: np.ndarray, alpha: float) -> float:
         """Interpolate a slice at angle of attack alpha (rad); |alpha| beyond the grid holds the end."""
         return interpolate_slice(values, abs(alpha) * (180.0 / math.pi) / self.alpha_step_deg)
+
+
+@functools.lru_cache(maxsize=8)
+def _variant_model(variant: TableVariant) -> PitchDampingModel:
+    table = GridTable(
+        f"{CMQ_TABLE_FILE} rebuilt with {variant!r}",
+        CMQ_MACH_GRID,
+        CMQ_ALPHA_GRID_DEG,
+        variant.cmq_values(),
+        {},
+    )
+    return PitchDampingModel(table)
 
 
 def interpolate_slice(values, alpha_index: float) -> float:

@@ -11,11 +11,22 @@ scale = atol + max(|y|, |y_new|) rtol, safety 0.9, step factors in
 from one interval to the next. Event location uses scipy's dense-output
 polynomial (its P matrix) and bisection, as solve_ivp does with brentq. Tests
 check it against solve_ivp.
+
+Crossings and peaks inside a step. A threshold |y0| = limit is looked for inside every
+step, not only at its ends: a peak of y0 (a sign change of y1 = y0', located on the dense
+output) that reaches the limit and falls back within one step is a crossing too, located
+on the monotone part of the step before the peak. Every peak found is reported, which is
+what the oscillation envelope needs (metrics.EnvelopeCrossing). One sign change of y1 per
+step is assumed: a step shorter than half an oscillation period, which the error control
+gives at any tolerance where the solution is meaningful (measured: >= 20 steps per period).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
+
+EPS = 2.220446049250313e-16
 
 # Dormand-Prince 5(4) tableau (scipy.integrate._ivp.rk.RK45).
 C2, C3, C4, C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -46,9 +57,10 @@ class StepFailure(ArithmeticError):
 class DormandPrince2:
     """Adaptive RK45 for y' = f(t, y), y = (y0, y1), advanced interval by interval.
 
-    advance(f, t0, t1, y0, y1, events) integrates from t0 to t1 exactly (the last
-    step is shortened to land on t1) and returns (y0, y1, event_times);
-    events are functions g(y0, y1) whose sign changes are located.
+    advance(f, t0, t1, y0, y1, limit, peaks) integrates from t0 to t1 exactly (the last
+    step is shortened to land on t1) and returns (y0, y1, crossing times): the times in
+    (t0, t1] at which |y0| reaches `limit` from below (module docstring); with a list as
+    `peaks`, every extremum of y0 (y1 = 0) in the interval is appended to it as (t, y0).
     """
 
     def __init__(self, rtol: float, atol: float):
@@ -72,17 +84,27 @@ class DormandPrince2:
             h1 = (0.01 / max(d1, d2)) ** (1 / 5)
         return min(100 * h0, h1)
 
-    def advance(self, f, t0: float, t1: float, y0: float, y1: float, events=()):
-        """Integrate f from t0 to t1 > t0; returns (y0, y1, [event times])."""
+    def advance(
+        self,
+        f: Callable[[float, float, float], tuple[float, float]],
+        t0: float,
+        t1: float,
+        y0: float,
+        y1: float,
+        limit: float | None = None,
+        peaks: list[tuple[float, float]] | None = None,
+    ) -> tuple[float, float, list[float]]:
+        """Integrate f from t0 to t1 > t0; returns (y0, y1, [crossing times of |y0| = limit])."""
         rtol, atol = self.rtol, self.atol
         t = t0
         k10, k11 = f(t, y0, y1)
         self.evaluations += 1
         if self.h is None:
             self.h = self._initial_step(f, t, y0, y1, k10, k11)
-        found = []
-        g_old = [g(y0, y1) for g in events]
+        found: list[float] = []
+        watch = limit is not None or peaks is not None
         rejected = False
+        step_h = 0.0
         while t < t1:
             min_step = 10 * abs(math.nextafter(t, math.inf) - t)
             h = min(self.h, t1 - t)
@@ -131,44 +153,72 @@ class DormandPrince2:
                 h *= max(MIN_FACTOR, SAFETY * err**ERROR_EXPONENT)
                 self.h = h
                 rejected = True
-            if events:
-                g_new = [g(n0, n1) for g in events]
-                for i, g in enumerate(events):
-                    if (g_old[i] < 0.0) != (g_new[i] < 0.0) or g_new[i] == 0.0:
-                        ks = (
-                            (k10, k11),
-                            (k20, k21),
-                            (k30, k31),
-                            (k40, k41),
-                            (k50, k51),
-                            (k60, k61),
-                            (k70, k71),
-                        )
-                        found.append(_locate(g, t, step_h, y0, y1, ks))
-                g_old = g_new
+            if watch:
+                ks = ((k10, k11), (k20, k21), (k30, k31), (k40, k41), (k50, k51), (k60, k61), (k70, k71))
+                self._inspect_step(t, step_h, y0, y1, n0, n1, ks, limit, peaks, found)
             t, y0, y1, k10, k11 = t_new, n0, n1, k70, k71
         return y0, y1, found
 
+    @staticmethod
+    def _inspect_step(t, h, y0, y1, n0, n1, ks, limit, peaks, found) -> None:
+        """Peaks of y0 and the crossing of |y0| = limit inside the accepted step [t, t + h]."""
+        interpolant = DenseOutput(h, y0, y1, ks)
+        x_peak = None
+        a_peak = 0.0
+        if (y1 > 0.0 and n1 <= 0.0) or (y1 < 0.0 and n1 >= 0.0):
+            x_peak = _root(interpolant.y1, 0.0, 1.0, y1)
+            a_peak = interpolant.y0(x_peak)
+            if peaks is not None:
+                peaks.append((t + x_peak * h, a_peak))
+        if limit is None or abs(y0) >= limit:
+            return
+        if x_peak is not None and abs(a_peak) >= limit:
+            # |y0| reaches the limit before the peak: y0 is monotone on [0, x_peak]
+            target = math.copysign(limit, a_peak)
+        elif abs(n0) >= limit:
+            x_peak, target = 1.0, math.copysign(limit, n0)
+        else:
+            return
+        x = _root(lambda x: interpolant.y0(x) - target, 0.0, x_peak, y0 - target)
+        found.append(t + x * h)
 
-def dense(x: float, h: float, y0: float, y1: float, ks) -> tuple[float, float]:
+
+class DenseOutput:
+    """scipy's RK45 dense output of one step of size h from (y0, y1): a quartic in the step
+    fraction x in [0, 1] per state, from the stage derivatives ks and scipy's P matrix."""
+
+    def __init__(self, h: float, y0: float, y1: float, ks: Sequence[tuple[float, float]]):
+        self.h, self.a0, self.a1 = h, y0, y1
+        self.q0 = [sum(ks[i][0] * P[i][j] for i in range(7)) for j in range(4)]
+        self.q1 = [sum(ks[i][1] * P[i][j] for i in range(7)) for j in range(4)]
+
+    def y0(self, x: float) -> float:
+        q = self.q0
+        return self.a0 + self.h * x * (q[0] + x * (q[1] + x * (q[2] + x * q[3])))
+
+    def y1(self, x: float) -> float:
+        q = self.q1
+        return self.a1 + self.h * x * (q[0] + x * (q[1] + x * (q[2] + x * q[3])))
+
+
+def dense(x: float, h: float, y0: float, y1: float, ks: Sequence[tuple[float, float]]) -> tuple[float, float]:
     """scipy's RK45 dense output at fraction x in [0, 1] of a step of size h."""
-    q0 = [sum(ks[i][0] * P[i][j] for i in range(7)) for j in range(4)]
-    q1 = [sum(ks[i][1] * P[i][j] for i in range(7)) for j in range(4)]
-    p = [x, x * x, x**3, x**4]
-    return (y0 + h * sum(q * pw for q, pw in zip(q0, p)), y1 + h * sum(q * pw for q, pw in zip(q1, p)))
+    interpolant = DenseOutput(h, y0, y1, ks)
+    return interpolant.y0(x), interpolant.y1(x)
 
 
-def _locate(g, t, h, y0, y1, ks, tolerance=4 * 2.220446049250313e-16):
-    """Root of g along the dense output of one step, by bisection on x in [0, 1]."""
-    lo, hi = 0.0, 1.0
-    g_lo = g(y0, y1)
+def _root(
+    g: Callable[[float], float], lo: float, hi: float, g_lo: float, tolerance: float = 4 * EPS
+) -> float:
+    """Root of g on [lo, hi], where g(lo) = g_lo and g(hi) has the other sign or is zero,
+    by bisection (as solve_ivp locates events with brentq, to ~4 ulp of the step)."""
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        g_mid = g(*dense(mid, h, y0, y1, ks))
+        g_mid = g(mid)
         if (g_mid < 0.0) == (g_lo < 0.0) and g_mid != 0.0:
             lo, g_lo = mid, g_mid
         else:
             hi = mid
         if hi - lo < tolerance:
             break
-    return t + hi * h
+    return hi

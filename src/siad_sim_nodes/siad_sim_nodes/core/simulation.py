@@ -15,12 +15,17 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ..errors import ConfigurationError
+from .aerodynamics import StaticShape
 from .atmosphere import make_atmosphere
 from .damping import DampingParameterization
 from .metrics import running_peak, value_at
 from .pitch import DEG, PitchNodes, PitchSolution, harmonic_envelope, integrate_pitch, pitch_terms
+from .reconstruction import PACKAGED, TableVariant
 from .trajectory import EndConditions, MachTrigger, TrajectoryHistory, TrajectoryState, integrate_trajectory
-from .vehicle import Vehicle, resolve_siad
+from .validity import model_ranges, range_report
+from .vehicle import CONFIG_AEROSHELL, MASS_READINGS, Vehicle, resolve_siad
+
+STATIC_MODELS = ("linear", "newtonian")
 
 
 @dataclass(frozen=True)
@@ -50,10 +55,21 @@ class CaseConfig:
     atmosphere_table: str | None = None
     density_scale: float = 1.0
     alpha_limit_deg: float = 10.0  # deg
+    tables: TableVariant = PACKAGED  # the reconstructed tables (reconstruction.TableVariant)
+    mass_reading: str = MASS_READINGS[0]  # does the aeroshell's 3500 kg include the stowed SIAD
+    static_model: str = "linear"  # "linear" (the paper's Eq. 4) or "newtonian" (large alpha)
 
     def __post_init__(self):
         siad = resolve_siad(self.siad)
         object.__setattr__(self, "siad", siad.name if siad else None)
+        if self.mass_reading not in MASS_READINGS:
+            raise ConfigurationError(
+                f"mass_reading={self.mass_reading!r}: accepted are {', '.join(MASS_READINGS)}"
+            )
+        if self.static_model not in STATIC_MODELS:
+            raise ConfigurationError(
+                f"static_model={self.static_model!r}: accepted are {', '.join(STATIC_MODELS)}"
+            )
         if not (math.isfinite(self.alpha_limit_deg) and 0.0 < self.alpha_limit_deg < 90.0):
             raise ConfigurationError(
                 f"alpha_limit_deg={self.alpha_limit_deg!r}: accepted is a number in (0, 90)"
@@ -74,6 +90,9 @@ class CaseResult:
     pitch: PitchSolution
     time_alpha_limit: float | None  # s
     mach_alpha_limit: float | None  # 1
+    time_alpha_limit_envelope: float | None = None  # s, by the oscillation envelope
+    mach_alpha_limit_envelope: float | None = None  # 1
+    cmq_limit_deg: float = 30.0  # deg, the end of the C_mq table's alpha axis
 
     @property
     def time(self) -> np.ndarray:
@@ -101,12 +120,29 @@ class CaseResult:
     def deploy_mach(self) -> float | None:
         return value_at(self.trajectory.deploy_time, self.time, self.mach)
 
+    def model_range_report(self) -> list[dict]:
+        """validity.range_report of this run: per |alpha| range, whether and when it was left."""
+        ranges = model_ranges(self.config.static_model, self.cmq_limit_deg, self.config.siad is not None)
+        siad_active = self.trajectory.aero.configuration != CONFIG_AEROSHELL
+        return range_report(
+            self.pitch.time,
+            self.mach[: self.pitch.time.size],
+            self.pitch.alpha,
+            ranges,
+            siad_active[: self.pitch.time.size],
+            self.pitch.peak_time,
+            self.pitch.peak_alpha,
+        )
+
     def summary(self) -> dict:
         """The numbers `siad-sim case --json` prints."""
+        ranges = self.model_range_report()
         return {
             "siad": self.config.siad or "none",
             "mach_alpha_10": self.mach_alpha_limit,
             "time_alpha_10_s": self.time_alpha_limit,
+            "mach_alpha_10_envelope": self.mach_alpha_limit_envelope,
+            "time_alpha_10_envelope_s": self.time_alpha_limit_envelope,
             "mach_final": float(self.mach[-1]),
             "time_final_s": float(self.time[-1]),
             "end_reason": self.trajectory.end_reason,
@@ -114,11 +150,20 @@ class CaseResult:
             "deploy_mach": self.deploy_mach,
             "max_abs_alpha_deg": float(np.max(np.abs(self.alpha_deg))),
             "alpha_limit_deg": self.config.alpha_limit_deg,
+            "static_model": self.config.static_model,
+            "model_range_exceeded": [r["name"] for r in ranges if r["exceeded"]],
+            "model_ranges": ranges,
         }
 
 
 def build_vehicle(config: CaseConfig) -> Vehicle:
-    return Vehicle(config.siad, config.damping, config.inflation_duration)
+    return Vehicle(
+        config.siad,
+        config.damping,
+        config.inflation_duration,
+        tables=config.tables,
+        mass_reading=config.mass_reading,
+    )
 
 
 def initial_trajectory_state(config: CaseConfig, atmosphere) -> TrajectoryState:
@@ -127,7 +172,14 @@ def initial_trajectory_state(config: CaseConfig, atmosphere) -> TrajectoryState:
     return TrajectoryState(0.0, init.mach * sound, math.radians(init.flight_path_angle_deg), init.altitude)
 
 
-def pitch_nodes(trajectory: TrajectoryHistory, vehicle: Vehicle) -> PitchNodes:
+def static_shape(config: CaseConfig) -> StaticShape | None:
+    """The large-angle shapes of the "newtonian" static model, None for the paper's linear one."""
+    return StaticShape.aeroshell() if config.static_model == "newtonian" else None
+
+
+def pitch_nodes(
+    trajectory: TrajectoryHistory, vehicle: Vehicle, shape: StaticShape | None = None
+) -> PitchNodes:
     terms = pitch_terms(trajectory.density, trajectory.velocity, trajectory.aero)
     return PitchNodes.from_terms(
         float(trajectory.time[0]),
@@ -135,6 +187,7 @@ def pitch_nodes(trajectory: TrajectoryHistory, vehicle: Vehicle) -> PitchNodes:
         terms,
         trajectory.aero.cmq_slice,
         vehicle.damping.alpha_step_deg,
+        shape,
     )
 
 
@@ -147,7 +200,7 @@ def run_case(config: CaseConfig | None = None) -> CaseResult:
     trajectory = integrate_trajectory(
         vehicle, atmosphere, initial_trajectory_state(config, atmosphere), config.dt, config.end, trigger
     )
-    nodes = pitch_nodes(trajectory, vehicle)
+    nodes = pitch_nodes(trajectory, vehicle, static_shape(config))
     init = config.initial
     pitch = integrate_pitch(
         nodes,
@@ -156,6 +209,14 @@ def run_case(config: CaseConfig | None = None) -> CaseResult:
         threshold_deg=config.alpha_limit_deg,
     )
     crossing = pitch.crossing_time
+    envelope = pitch.envelope_crossing_time
     return CaseResult(
-        config, trajectory, pitch, crossing, value_at(crossing, trajectory.time, trajectory.mach)
+        config,
+        trajectory,
+        pitch,
+        crossing,
+        value_at(crossing, trajectory.time, trajectory.mach),
+        envelope,
+        value_at(envelope, trajectory.time, trajectory.mach),
+        float(vehicle.damping.alpha_grid_deg[-1]),
     )

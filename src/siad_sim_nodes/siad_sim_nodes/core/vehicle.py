@@ -23,6 +23,10 @@ Decisions the paper leaves open, and why:
   1 s transient is short against the ~2 s growth that sets M_alpha=10.
 - The SIAD damping parameterizations apply to the SIAD-augmented coefficients
   only, so they phase in with f and do nothing before deployment.
+- The other mass reading (`mass_reading="excludes_stowed_siad"`): the 3500 kg and
+  3800 kg m^2 are the aeroshell alone, and the stowed SIAD of Table 3 is added to
+  them before deployment (its histories before Mach 5 then differ by 1 %; an input
+  of `siad-sim uq`).
 """
 
 from __future__ import annotations
@@ -35,8 +39,10 @@ import numpy as np
 from ..errors import ConfigurationError
 from .aerodynamics import StaticAeroTable
 from .damping import DampingParameterization, PitchDampingModel
+from .reconstruction import PACKAGED, TableVariant
 
 CONFIG_AEROSHELL, CONFIG_INFLATING, CONFIG_SIAD = 0, 1, 2
+MASS_READINGS = ("includes_stowed_siad", "excludes_stowed_siad")
 
 
 @dataclass(frozen=True)
@@ -158,7 +164,12 @@ class AeroArrays:
 
 
 class Vehicle:
-    """Aeroshell plus an optional SIAD with its damping parameterization."""
+    """Aeroshell plus an optional SIAD with its damping parameterization.
+
+    tables: the reconstructed tables' variant (default: the packaged tables); mass_reading:
+    whether the aeroshell's 3500 kg / 3800 kg m^2 include the stowed SIAD (module docstring).
+    base_mass and base_iyy are the vehicle's mass properties before deployment.
+    """
 
     def __init__(
         self,
@@ -168,18 +179,43 @@ class Vehicle:
         aeroshell: Aeroshell | None = None,
         damping_model: PitchDampingModel | None = None,
         aeroshell_aero: StaticAeroTable | None = None,
+        tables: TableVariant = PACKAGED,
+        mass_reading: str = MASS_READINGS[0],
     ):
         self.siad = resolve_siad(siad) if isinstance(siad, str) or siad is None else siad
         if not (math.isfinite(inflation_duration) and 0.0 <= inflation_duration <= 30.0):
             raise ConfigurationError(
                 f"inflation_duration={inflation_duration!r}: accepted is a number in [0, 30] s"
             )
+        if mass_reading not in MASS_READINGS:
+            raise ConfigurationError(
+                f"mass_reading={mass_reading!r}: accepted are {', '.join(MASS_READINGS)}"
+            )
         self.inflation_duration = float(inflation_duration)
         self.damping_parameters = damping or DampingParameterization()
         self.aeroshell = aeroshell or Aeroshell()
-        self.damping = damping_model or PitchDampingModel()
-        self.aeroshell_aero = aeroshell_aero or StaticAeroTable.from_file(self.aeroshell.table_file)
-        self.siad_aero = StaticAeroTable.from_file(self.siad.table_file) if self.siad else None
+        self.tables = tables
+        self.mass_reading = mass_reading
+        self._damping_model = damping_model
+        self.aeroshell_aero = aeroshell_aero or StaticAeroTable.from_file(self.aeroshell.table_file).scaled(
+            cm_alpha=tables.aeroshell_cm_alpha_scale
+        )
+        self.siad_aero: StaticAeroTable | None = None
+        if self.siad is not None:
+            self.siad_aero = StaticAeroTable.from_file(self.siad.table_file).scaled(
+                cm_alpha=tables.siad_cm_alpha_scale, cl_alpha=tables.siad_cl_alpha_scale
+            )
+        self.base_mass, self.base_iyy = self.aeroshell.mass, self.aeroshell.iyy
+        if self.siad is not None and mass_reading == "excludes_stowed_siad":
+            self.base_mass += self.siad.stowed.mass
+            self.base_iyy += self.siad.stowed.iyy
+
+    @property
+    def damping(self) -> PitchDampingModel:
+        """The C_mq model (built on first use: a trajectory alone does not need it)."""
+        if self._damping_model is None:
+            self._damping_model = PitchDampingModel.for_variant(self.tables)
+        return self._damping_model
 
     @property
     def siad_name(self) -> str:
@@ -188,8 +224,8 @@ class Vehicle:
     def drag_terms(self, mach: float, fraction: float) -> tuple[float, float, float]:
         """(C_D, reference area m^2, mass kg) for the trajectory step; same blend as aero_state."""
         cd = self.aeroshell_aero.scalars(mach)[0]
-        diameter, mass = self.aeroshell.diameter, self.aeroshell.mass
-        if self.siad is not None and fraction > 0.0:
+        diameter, mass = self.aeroshell.diameter, self.base_mass
+        if self.siad is not None and self.siad_aero is not None and fraction > 0.0:
             f = min(fraction, 1.0)
             cd += f * (self.siad_aero.scalars(mach)[0] - cd)
             diameter += f * (self.siad.diameter - diameter)
@@ -206,10 +242,10 @@ class Vehicle:
         cd, cl, cm = self.aeroshell_aero.arrays(mach)
         cmq = self.damping.aeroshell_slices(mach)
         diameter = np.full_like(mach, shell.diameter)
-        mass = np.full_like(mach, shell.mass)
-        iyy = np.full_like(mach, shell.iyy)
+        mass = np.full_like(mach, self.base_mass)
+        iyy = np.full_like(mach, self.base_iyy)
         configuration = np.full(mach.shape, CONFIG_AEROSHELL, dtype=int)
-        if self.siad is not None:
+        if self.siad is not None and self.siad_aero is not None:
             active = np.nonzero(f > 0.0)[0]
             if active.size:
                 fa = f[active]
@@ -230,9 +266,9 @@ class Vehicle:
         shell = self.aeroshell
         cd, cl, cm = self.aeroshell_aero.scalars(mach)
         cmq = self.damping.aeroshell_slice(mach)
-        diameter, mass, iyy = shell.diameter, shell.mass, shell.iyy
+        diameter, mass, iyy = shell.diameter, self.base_mass, self.base_iyy
         configuration = CONFIG_AEROSHELL
-        if self.siad is not None and fraction > 0.0:
+        if self.siad is not None and self.siad_aero is not None and fraction > 0.0:
             f = min(fraction, 1.0)
             s_cd, s_cl, s_cm = self.siad_aero.scalars(mach)
             s_cmq = self.damping.siad_slice(mach, self.damping_parameters)
