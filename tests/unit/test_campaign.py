@@ -403,6 +403,12 @@ def test_an_observation_rebuilt_from_recorded_records_equals_the_engines():
         truth.time,
         sim.crossing_mach,
         engine="in-process",
+        mach_alpha_10_envelope=sim.envelope_crossing_mach,
+        max_abs_alpha_deg=sim.range_monitor.max_abs_alpha_deg,
+        model_range_exceeded=" ".join(r["name"] for r in sim.range_monitor.summary() if r["exceeded"]),
+        model_range_first_time_s=min(
+            (r["first_time_s"] for r in sim.range_monitor.summary() if r["exceeded"]), default=None
+        ),
     )
     assert rebuilt == simulate(spec)
 

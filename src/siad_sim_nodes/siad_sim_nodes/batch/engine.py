@@ -60,20 +60,29 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.damping import PitchDampingModel
-from ..core.metrics import value_at
+from ..core.metrics import envelope_reach_time, value_at
 from ..core.simulation import CaseConfig
 from ..errors import ConfigurationError, IntegrationError
-from .trajectory import group_key, integrate_group
+from .trajectory import (
+    VECTOR_MIN_GROUPS,
+    cached_groups,
+    group_key,
+    integrate_flights,
+    integrate_group,
+    vectorizable,
+)
 
 DEG = math.pi / 180.0
 CHUNK_STEPS = 128  # steps per chunk (coefficient rows precomputed per chunk)
 MAX_BLOCK = 512  # cases integrated together; larger batches are split
-MAX_TABLES = 64  # distinct alpha shifts per block (each shifted C_mq table takes ~1.2 MB)
+MAX_TABLES = 64  # distinct C_mq tables per block (alpha shifts, table variants; ~1.2 MB each)
+VECTOR_GROUPS = 512  # trajectory groups integrated together by integrate_flights
 KINK_FLOOR = 20.0  # C_mq slope change in Mach (1/Mach) from which a table point is a kink ...
 KINK_FRACTION = 0.05  # ... if it is also at least this fraction of the table's largest
 REFINE = "rk4x1"  # the scheme of a step with a kink inside: one step per node interval
 FAST = "rk5x2"  # the scheme of a step at a high pitch frequency: two steps per 4 intervals
 FAST_Z = 0.4  # omega * step above which the default step is halved (omega^2 = stiffness)
+MAX_SEGMENTS = 3  # runs of equal step mode per step above which the cases are gathered by mode
 
 
 @dataclass
@@ -93,6 +102,8 @@ class BatchResult:
     mach: np.ndarray | None = field(default=None, repr=False)  # 1, at the nodes
     alpha_deg: np.ndarray | None = field(default=None, repr=False)  # deg, at the nodes
     alpha_dot_deg: np.ndarray | None = field(default=None, repr=False)  # deg/s, at the nodes
+    mach_alpha_limit_envelope: float | None = None  # 1, M_alpha=10 by the envelope (core.metrics)
+    time_alpha_limit_envelope: float | None = None  # s
 
     def summary(self) -> dict:
         """The numbers of CaseResult.summary() (max_abs_alpha_deg only with full runs)."""
@@ -100,6 +111,8 @@ class BatchResult:
             "siad": self.config.siad or "none",
             "mach_alpha_10": self.mach_alpha_limit,
             "time_alpha_10_s": self.time_alpha_limit,
+            "mach_alpha_10_envelope": self.mach_alpha_limit_envelope,
+            "time_alpha_10_envelope_s": self.time_alpha_limit_envelope,
             "mach_final": self.mach_final,
             "time_final_s": self.time_final,
             "end_reason": self.end_reason,
@@ -199,26 +212,46 @@ def default_intervals(dt: float) -> int:
 
 
 class _Tables:
-    """The C_mq tables of a batch: table 0 is the aeroshell's, then one alpha-shifted
-    table per distinct delta_alpha. Column (t, i, j) of `quads` (shape (4, T rows cols))
-    holds C_mq(M_i, a_j), C_mq(M_i, a_j+1) and their Mach differences to row i + 1
-    (the last alpha column is repeated past the grid's end)."""
+    """The C_mq tables of a block: one per distinct (damping model, alpha shift) of its cases,
+    the unshifted table of each model included (the aeroshell phase uses it). Column
+    (t, i, j) of `quads` (shape (4, T rows cols)) holds C_mq(M_i, a_j), C_mq(M_i, a_j+1) and
+    their Mach differences to row i + 1 (the last alpha column is repeated past the grid's
+    end). Every model must share the Mach and alpha grids (the packaged table's; a
+    TableVariant rebuilds the table on the same grids)."""
 
-    def __init__(self, model: PitchDampingModel, shifts):
-        self.model = model
-        values = model.table.values
-        self.mach = model.table.mach
-        self.rows, self.cols = values.shape
-        self.to_index = 1.0 / (DEG * model.alpha_step_deg)
+    def __init__(self, models, shifts):
+        first = models[0]
+        self.mach = first.table.mach
+        self.rows, self.cols = first.table.values.shape
+        self.to_index = 1.0 / (DEG * first.alpha_step_deg)
         self.last = self.cols - 1
-        shifts = sorted(set(float(s) for s in shifts if s > 0.0))
-        self.index = {0.0: 0}
-        quads = np.empty((4, len(shifts) + 1, self.rows, self.cols))
+        self.index: dict = {}
+        keys: list = []
+        for model, shift in zip(models, shifts):
+            if model.table.values.shape != first.table.values.shape or not np.array_equal(
+                model.table.mach, self.mach
+            ):
+                raise ConfigurationError("run_batch: every C_mq table of a block needs the same grids")
+            for key in ((id(model), 0.0), (id(model), float(shift) if shift > 0.0 else 0.0)):
+                if key not in self.index:
+                    self.index[key] = len(keys)
+                    keys.append((model, key[1]))
+        quads = np.empty((4, len(keys), self.rows, self.cols))
         base = quads[0]
-        base[0] = values
-        for t, s in enumerate(shifts, 1):
+        kinks = []
+        for t, (model, s) in enumerate(keys):
+            values = model.table.values
+            if s == 0.0:
+                base[t] = values
+                # Mach points where C_mq's slope in Mach changes abruptly (the jump at the Mach 2.8
+                # onset): a step whose nodes straddle one is refined (see _PitchBatch.run)
+                slope = np.diff(values, axis=0) / np.diff(self.mach)[:, None]
+                change = np.abs(np.diff(slope, axis=0)).max(axis=1)
+                if change.size:
+                    strong = change >= max(KINK_FLOOR, KINK_FRACTION * change.max())
+                    kinks.extend(self.mach[1:-1][strong].tolist())
+                continue
             # DampingParameterization's alpha shift (damping.py, _parameterize), table-wide
-            self.index[s] = t
             position = np.abs(model.alpha_grid_deg - s) / model.alpha_step_deg
             j = np.minimum(position.astype(int), self.cols - 2)
             u = position - j
@@ -232,12 +265,10 @@ class _Tables:
         quads[3, :, :, -1] = quads[2, :, :, -1]
         self.quads = quads.reshape(4, -1)
         self.table_size = self.rows * self.cols
-        # Mach points where C_mq's slope in Mach changes abruptly (the jump at the Mach 2.8
-        # onset): a step whose nodes straddle one is refined (see _PitchBatch.run)
-        slope = np.diff(values, axis=0) / np.diff(self.mach)[:, None]
-        change = np.abs(np.diff(slope, axis=0)).max(axis=1)
-        strong = change >= max(KINK_FLOOR, KINK_FRACTION * change.max()) if change.size else []
-        self.kinks = self.mach[1:-1][strong] if change.size else np.empty(0)
+        self.kinks = np.unique(np.round(kinks, 12)) if kinks else np.empty(0)
+
+    def table_of(self, model, shift: float) -> int:
+        return self.index[(id(model), float(shift) if shift > 0.0 else 0.0)]
 
     def locate(self, mach):
         """(row index i, weight w) of the Mach interpolation, as aeroshell_slices does."""
@@ -258,63 +289,153 @@ def run_batch(
     """Run the cases with the batch engine; results in input order (see the module doc).
 
     histories: also return time, Mach and alpha (deg) at every node of every case,
-    and integrate every case to its end (otherwise a case stops once it crossed).
+    and integrate every case to its end (otherwise a case stops once both figures of
+    merit are known). model: one C_mq model for every case (default: each case's
+    CaseConfig.tables, the packaged table unless a TableVariant says otherwise).
     """
     configs = list(configs)
     if not configs:
         return []
     if scheme not in SCHEMES and scheme != "rk5":
         raise ConfigurationError(f"scheme {scheme!r}: accepted are rk5, {', '.join(SCHEMES)}")
-    model = model or PitchDampingModel()
     groups: dict = {}
     group_of = []
     for config in configs:
         if not isinstance(config, CaseConfig):
             raise ConfigurationError(f"run_batch: {config!r} is not a CaseConfig")
+        if config.static_model != "linear":
+            raise ConfigurationError(
+                f"static_model={config.static_model!r}: the batch engine integrates the paper's linear "
+                "static model only; accepted is 'linear' (use the reference engine for 'newtonian')"
+            )
         key = group_key(config)
         if key not in groups:
             groups[key] = len(groups)
         group_of.append(groups[key])
-    trajectories = [None] * len(groups)
-    for g in groups.values():
-        first = next(c for c, gi in zip(configs, group_of) if gi == g)
-        trajectories[g] = integrate_group(first)
+    models = _Models(model)
+    store = _Trajectories(configs, group_of)
+    blocks = _blocks(configs, group_of)
+    store.prepare(group_of[i] for block in blocks for i in block)
     results: list = [None] * len(configs)
-    for block in _blocks(configs, group_of):
+    for block in blocks:
         # cases that refine the same steps next to each other: the refined cases of a step
         # are then a few contiguous runs (refinement depends on the group and the Mach
         # shift; _PitchBatch.run)
-        block.sort(key=lambda i: (group_of[i], configs[i].damping.delta_mach, i))
+        # (and among many trajectories, cases by deploy time: their inflation kinks are then
+        # contiguous too)
+        block.sort(
+            key=lambda i: (
+                _deploy_order(store.get(group_of[i])),
+                group_of[i],
+                configs[i].damping.delta_mach,
+                i,
+            )
+        )
         solved = _PitchBatch(
-            model,
+            [models(configs[i]) for i in block],
             [configs[i] for i in block],
-            [trajectories[group_of[i]] for i in block],
+            [store.get(group_of[i]) for i in block],
             histories,
             scheme,
             refine,
         ).run()
         for i, result in zip(block, solved):
             results[i] = result
+        store.release(group_of[i] for i in block)
     return results
 
 
+def _deploy_order(trajectory) -> float:
+    return math.inf if trajectory.deploy_time is None else float(trajectory.deploy_time)
+
+
+class _Models:
+    """The C_mq model of each case: the one given to run_batch, or the case's TableVariant's."""
+
+    def __init__(self, model: PitchDampingModel | None):
+        self.model = model
+        self.cache: dict = {}
+
+    def __call__(self, config: CaseConfig) -> PitchDampingModel:
+        if self.model is not None:
+            return self.model
+        variant = config.tables.cmq_part
+        found = self.cache.get(variant)
+        if found is None:
+            if len(self.cache) >= MAX_TABLES:
+                self.cache.pop(next(iter(self.cache)))
+            found = self.cache[variant] = PitchDampingModel.for_variant(variant)
+        return found
+
+
+class _Trajectories:
+    """The trajectory of each group, computed when a block first needs it: many flights of
+    one SIAD at once with integrate_flights (VECTOR_GROUPS at a time, in the order the blocks
+    will need them), others with integrate_group; released when no later block needs them."""
+
+    def __init__(self, configs, group_of):
+        self.first = {}
+        for config, g in zip(configs, group_of):
+            self.first.setdefault(g, config)
+        self.users: dict = {}
+        for g in group_of:
+            self.users[g] = self.users.get(g, 0) + 1
+        self.done: dict = {}
+        self.pending = list(self.first)  # group ids in first-use order (see prepare)
+
+    def prepare(self, order) -> None:
+        """Group ids in the order the blocks use them (vectorized batches follow it)."""
+        self.pending = list(dict.fromkeys(order))
+
+    def get(self, g):
+        if g not in self.done:
+            self._compute(g)
+        return self.done[g]
+
+    def _compute(self, g) -> None:
+        config = self.first[g]
+        key = vectorizable(config)
+        todo = [
+            h
+            for h in self.pending
+            if h not in self.done and key is not None and vectorizable(self.first[h]) == key
+        ][:VECTOR_GROUPS]
+        if key is None or len(todo) < VECTOR_MIN_GROUPS or group_key(config) in cached_groups():
+            self.done[g] = integrate_group(config)
+            return
+        if g not in todo:
+            todo = [g] + todo[:-1]
+        for h, trajectory in zip(todo, integrate_flights([self.first[h] for h in todo])):
+            self.done[h] = trajectory
+
+    def release(self, used) -> None:
+        for g in used:
+            self.users[g] -= 1
+            if self.users[g] == 0:
+                self.done.pop(g, None)
+
+
 def _blocks(configs, group_of):
-    """Case indices in blocks of one dt, at most MAX_BLOCK cases and MAX_TABLES alpha shifts,
-    cases of equal shift together (a shifted table serves every SIAD)."""
+    """Case indices in blocks of one dt, at most MAX_BLOCK cases and MAX_TABLES C_mq tables
+    (one per distinct damping-table variant and alpha shift), cases of equal tables together
+    (a shifted table serves every SIAD)."""
     shift = [float(c.damping.delta_alpha_deg) for c in configs]
+    variant = [c.tables.cmq_part for c in configs]
     dt = [float(c.dt) for c in configs]
-    order = sorted(range(len(configs)), key=lambda i: (dt[i], shift[i], group_of[i], i))
+    order = sorted(range(len(configs)), key=lambda i: (dt[i], shift[i], repr(variant[i]), group_of[i], i))
     blocks, block, tables = [], [], set()
     for i in order:
-        new = shift[i] > 0.0 and shift[i] not in tables
+        needed = {(variant[i], 0.0), (variant[i], shift[i])} - tables
         if block and (
-            len(block) >= MAX_BLOCK or dt[i] != dt[block[0]] or (new and len(tables) >= MAX_TABLES)
+            len(block) >= MAX_BLOCK
+            or dt[i] != dt[block[0]]
+            or (needed and len(tables) + len(needed) > MAX_TABLES)
         ):
             blocks.append(block)
             block, tables = [], set()
+            needed = {(variant[i], 0.0), (variant[i], shift[i])}
         block.append(i)
-        if shift[i] > 0.0:
-            tables.add(shift[i])
+        tables |= needed
     if block:
         blocks.append(block)
     return blocks
@@ -530,7 +651,7 @@ class _Kernel:
 class _PitchBatch:
     """A node-aligned explicit Runge-Kutta scheme over a block of cases (module docstring)."""
 
-    def __init__(self, model, configs, trajectories, histories, scheme, refine=True):
+    def __init__(self, models, configs, trajectories, histories, scheme, refine=True):
         dts = {tr.dt for tr in trajectories}
         if len(dts) != 1:
             raise ConfigurationError("run_batch: all cases of a block need the same dt")
@@ -543,7 +664,8 @@ class _PitchBatch:
         self.configs = configs
         self.histories = histories
         self.dt = dts.pop()
-        self.tables = _Tables(model, [c.damping.delta_alpha_deg for c in configs])
+        shifts = [c.damping.delta_alpha_deg for c in configs]
+        self.tables = _Tables(models, shifts)
         unique = list(dict.fromkeys(id(tr) for tr in trajectories))
         self.groups = [next(tr for tr in trajectories if id(tr) == u) for u in unique]
         self.gidx = np.array([unique.index(id(tr)) for tr in trajectories])
@@ -570,9 +692,10 @@ class _PitchBatch:
         self.shift_mach = np.array([p.delta_mach for p in d])
         self.scale = np.array([p.scale for p in d])
         self.cap = np.array([math.inf if p.cmq_max is None else p.cmq_max for p in d])
-        self.table = np.array(
-            [self.tables.index[float(p.delta_alpha_deg)] if p.delta_alpha_deg > 0 else 0 for p in d]
-        )
+        # per case: the table of its SIAD phase (its model, alpha-shifted) and of its aeroshell
+        # phase (its model, unshifted)
+        self.table = np.array([self.tables.table_of(m, x) for m, x in zip(models, shifts)])
+        self.table_a = np.array([self.tables.table_of(m, 0.0) for m in models])
         self.threshold = np.array([c.alpha_limit_deg * DEG for c in configs])
         self.alpha0 = np.array([math.radians(c.initial.alpha_deg) for c in configs])
         self.rate0 = np.array([math.radians(c.initial.alpha_dot_deg) for c in configs])
@@ -601,8 +724,10 @@ class _PitchBatch:
             base_s += self.table[cases] * tab.table_size
             ds_s = dmp * self.scale[cases]
             dcap_s = dmp * self.cap[cases]
-        if not all_siad:  # aeroshell phase: table 0, scale 1, no cap
+        if not all_siad:  # aeroshell phase: the case's unshifted table, scale 1, no cap
             base_a, w_a = pad["base_a"][sl][:, g], pad["w_a"][sl][:, g]
+            if self.table_a.any():
+                base_a = base_a + self.table_a[cases] * tab.table_size
         if all_siad:
             base, w, ds, dcap = base_s, w_s, ds_s, dcap_s
         elif not any_siad:
@@ -660,6 +785,13 @@ class _PitchBatch:
         crossing = np.full(n, np.nan)
         peak = np.abs(self.alpha0)
         crossing[np.abs(self.alpha0) >= self.threshold] = 0.0  # beyond the limit at the start
+        # the envelope (core.metrics): from the harmonic amplitude at t = 0, through the peaks
+        stiff0 = self.pad["stiffness"][0][self.gidx]
+        safe = np.where(stiff0 > 0.0, stiff0, 1.0)
+        last_a = np.where(stiff0 > 0.0, np.sqrt(self.alpha0**2 + self.rate0**2 / safe), np.abs(self.alpha0))
+        last_t = np.zeros(n)
+        envelope = np.full(n, np.nan)
+        envelope[last_a >= self.threshold] = 0.0
         steps_needed = (self.count - 1 + m - 1) // m  # steps to reach each case's last node
         hist = [y[:, None, :].copy()] if self.histories else None
         H = m * dt
@@ -688,17 +820,19 @@ class _PitchBatch:
             y = state.y
             for s in range(chunk):
                 r0 = s * m
-                for cs, kind in segments[s]:
-                    st = state if cs is None else state.segment(cs)
-                    if kind == 0:
-                        if self.butcher:
-                            kernel.butcher_step(rows, r0, st, main, cs)
-                        else:
-                            kernel.step(rows, r0, st, main, cs)
-                    else:
-                        sub = fast_scheme if kind == 1 else kink_scheme
-                        for r in range(r0, r0 + m, sub.m):
-                            kernel.step(rows, r, st, sub, cs)
+                if len(segments[s]) <= MAX_SEGMENTS:
+                    for cs, kind in segments[s]:
+                        st = state if cs is None else state.segment(cs)
+                        self._step(kernel, rows, r0, st, kind, cs, main, fast_scheme, kink_scheme)
+                else:
+                    # many short runs (many trajectories, each with its kinks at its own
+                    # steps): one gathered sub-block per kind instead of one call per run
+                    for kind in np.unique(mode[s]).tolist():
+                        idx = np.flatnonzero(mode[s] == kind)
+                        st = _State(idx.size)
+                        st.y[...] = y[:, idx]
+                        self._step(kernel, rows, r0, st, kind, idx, main, fast_scheme, kink_scheme)
+                        y[:, idx] = st.y
                 ch[:, s + 1] = y
             y = y.copy()
             if not np.all(np.isfinite(y)):
@@ -713,13 +847,16 @@ class _PitchBatch:
             t_first = self._first_crossings(ch_a, ch_r, k0 * dt, H, active, crossing)
             hit = ~np.isnan(t_first)
             crossing[active[hit]] = t_first[hit]
+            self._envelope_crossings(ch_a, ch_r, k0 * dt, H, active, envelope, last_t, last_a)
             # running peak of |alpha| over the nodes up to each case's end
             peak[active] = np.maximum(peak[active], self._chunk_peak(ch_a, ch_r, step, H, active))
             if self.histories:
                 hist.append(ch[:, 1:])
             step += chunk
             if not self.histories:
-                keep = np.isnan(crossing[active]) & (steps_needed[active] > step)
+                keep = (np.isnan(crossing[active]) | np.isnan(envelope[active])) & (
+                    steps_needed[active] > step
+                )
                 if not keep.all():
                     active, y = active[keep], y[:, keep]
         if self.histories:
@@ -727,7 +864,64 @@ class _PitchBatch:
             hist_a, hist_r = full[0], full[1]
         else:
             hist_a = hist_r = None
-        return self._results(crossing, peak, hist_a, hist_r, H)
+        return self._results(crossing, envelope, peak, hist_a, hist_r, H)
+
+    def _step(self, kernel, rows, r0, st, kind, cs, main, fast_scheme, kink_scheme) -> None:
+        """One step of the cases cs (a slice, an index array or None: all) in mode `kind`."""
+        if kind == 0:
+            if self.butcher:
+                kernel.butcher_step(rows, r0, st, main, cs)
+            else:
+                kernel.step(rows, r0, st, main, cs)
+        else:
+            sub = fast_scheme if kind == 1 else kink_scheme
+            for r in range(r0, r0 + self.m, sub.m):
+                kernel.step(rows, r, st, sub, cs)
+
+    def _envelope_crossings(self, ch_a, ch_r, t_start, H, active, envelope, last_t, last_a):
+        """Peaks of this chunk (extrema of the cubic Hermite interpolant of each step, where
+        alpha_dot changes sign, as metrics.peaks_from_samples) fed to each active case's
+        envelope (metrics.EnvelopeCrossing, vectorized): sets `envelope` (s) where the
+        envelope reaches the threshold, else moves (last_t, last_a) to the chunk's last peak."""
+        todo = np.isnan(envelope[active])
+        if not todo.any():
+            return
+        r0, r1 = ch_r[:-1], ch_r[1:]
+        change = (((r0 > 0.0) & (r1 <= 0.0)) | ((r0 < 0.0) & (r1 >= 0.0))) & todo[None, :]
+        steps, cases = np.nonzero(change)
+        if steps.size == 0:
+            return
+        x, value = _hermite_extrema(
+            ch_a[steps, cases], ch_a[steps + 1, cases], r0[steps, cases] * H, r1[steps, cases] * H
+        )
+        t = t_start + (steps + x) * H
+        t_end = (self.count[active] - 1) * self.dt
+        inside = t <= t_end[cases] + 1e-12
+        order = np.lexsort((t, cases))
+        order = order[inside[order]]
+        if order.size == 0:
+            return
+        c_s, t_s, a_s = cases[order], t[order], np.abs(value[order])
+        thr = self.threshold[active]
+        above = np.nonzero(a_s >= thr[c_s])[0]
+        crossed = set()
+        if above.size:
+            first_cases, first_pos = np.unique(c_s[above], return_index=True)
+            for c, j in zip(first_cases.tolist(), above[first_pos].tolist()):
+                case = active[c]
+                if j > 0 and c_s[j - 1] == c:
+                    tp, ap = float(t_s[j - 1]), float(a_s[j - 1])
+                else:
+                    tp, ap = float(last_t[case]), float(last_a[case])
+                envelope[case] = envelope_reach_time(tp, ap, float(t_s[j]), float(a_s[j]), float(thr[c]))
+                crossed.add(c)
+        # the last peak of each case, for the next chunk
+        reverse = slice(None, None, -1)
+        last_cases, last_pos = np.unique(c_s[reverse], return_index=True)
+        pos = c_s.size - 1 - last_pos
+        keep = np.array([c not in crossed for c in last_cases.tolist()], dtype=bool)
+        last_t[active[last_cases[keep]]] = t_s[pos[keep]]
+        last_a[active[last_cases[keep]]] = a_s[pos[keep]]
 
     def _chunk_peak(self, ch_a, ch_r, step, H, active):
         """max |alpha| over the nodes of this chunk (the intermediate nodes of a step from
@@ -784,7 +978,7 @@ class _PitchBatch:
                 out[c] = t
         return out
 
-    def _results(self, crossing, peak, hist_a, hist_r, H):
+    def _results(self, crossing, envelope, peak, hist_a, hist_r, H):
         results = []
         if self.histories:
             A, R = hist_a, hist_r  # (steps + 1, n) at every m-th node
@@ -792,6 +986,8 @@ class _PitchBatch:
             g = self.groups[self.gidx[c]]
             t_cross = None if np.isnan(crossing[c]) else float(crossing[c])
             m_cross = value_at(t_cross, g.time, g.mach)
+            t_env = None if np.isnan(envelope[c]) else float(envelope[c])
+            m_env = value_at(t_env, g.time, g.mach)
             deploy_mach = value_at(g.deploy_time, g.time, g.mach)
             times = mach = alpha_deg = rate_deg = None
             max_alpha = None
@@ -817,6 +1013,8 @@ class _PitchBatch:
                     mach,
                     alpha_deg,
                     rate_deg,
+                    m_env,
+                    t_env,
                 )
             )
         return results
@@ -844,6 +1042,22 @@ def _nodes_from_steps(a, r, m, H, count):
         g11 = 3 * x**2 - 2 * x
         out_r[q::m] = (g00 * a0 + g10 * d0 + g01 * a1 + g11 * d1) / H
     return out_a[:count], out_r[:count]
+
+
+def _hermite_extrema(a0, a1, d0, d1):
+    """(x, p(x)): the extremum in [0, 1] of the cubic Hermite p of each step (p(0) = a0,
+    p(1) = a1, p'(0) = d0, p'(1) = d1, unit interval) where p' changes sign."""
+    c1 = d0
+    c2 = -3 * a0 - 2 * d0 + 3 * a1 - d1
+    c3 = 2 * a0 + d0 - 2 * a1 + d1
+    # p'(x) = 3 c3 x^2 + 2 c2 x + c1: the root of the sign change, in the stable form
+    disc = np.sqrt(np.maximum(c2 * c2 - 3.0 * c3 * c1, 0.0))
+    q = -(c2 + np.where(c2 >= 0.0, disc, -disc))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x1 = np.where(c3 != 0.0, q / (3.0 * c3), np.inf)
+        x2 = np.where(q != 0.0, c1 / q, np.where(c2 != 0.0, -c1 / (2.0 * c2), 0.5))
+    x = np.where((x1 >= 0.0) & (x1 <= 1.0), x1, np.clip(x2, 0.0, 1.0))
+    return x, ((c3 * x + c2) * x + c1) * x + a0
 
 
 def _hermite(a0, a1, d0, d1, x):

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.aerodynamics import StaticAeroTable
 from ..core.atmosphere import GAMMA, GAS_CONSTANT, GlennMarsAtmosphere, make_atmosphere
 from ..core.planet import MARS
 from ..core.simulation import CaseConfig, build_vehicle
@@ -49,6 +50,8 @@ def group_key(config: CaseConfig) -> tuple:
         config.atmosphere,
         config.atmosphere_table,
         config.density_scale,
+        config.tables.static_part,
+        config.mass_reading,
     )
 
 
@@ -75,6 +78,11 @@ class GroupTrajectory:
 
 _CACHE: dict = {}
 CACHE_SIZE = 32  # trajectory groups kept per process (a worker reuses them across tasks)
+
+
+def cached_groups() -> set:
+    """The group keys whose trajectories this process holds."""
+    return set(_CACHE)
 
 
 def clear_cache() -> None:
@@ -127,7 +135,7 @@ def integrate_flight(config: CaseConfig) -> GroupTrajectory:
     radius = MARS.radius
     floor, min_alt, time_limit = end.mach_floor, end.min_altitude, end.max_time - 1e-9
     s_diameter = siad.diameter if siad else 0.0
-    shell_diameter, shell_mass = shell.diameter, shell.mass
+    shell_diameter, shell_mass = shell.diameter, vehicle.base_mass
     d_mass = (siad.inflated.mass - siad.stowed.mass) if siad else 0.0
     sin, cos, exp, sqrt, pi = math.sin, math.cos, math.exp, math.sqrt, math.pi
 
@@ -236,6 +244,207 @@ def integrate_flight(config: CaseConfig) -> GroupTrajectory:
     )
 
 
+VECTOR_MIN_GROUPS = 4  # integrate_flights pays off from this many flights of one SIAD and dt
+CHECK_EVERY = 32  # steps between integrate_flights' checks whether every flight has ended
+END_REASONS = ("mach_floor", "ground", "time_limit")
+
+
+def integrate_flights(configs) -> list[GroupTrajectory]:
+    """integrate_flight of many configs at once: the same Euler arithmetic, vectorized over
+    the flights with numpy (one array operation per scalar operation of integrate_flight),
+    and the pitch coefficients of each node computed in the same loop from the same drag
+    terms (each flight's TableVariant factors applied to the packaged C_L_alpha, C_m_alpha).
+
+    Every config must use the Glenn atmosphere and share the SIAD and dt (`vectorizable`
+    groups them). Elementwise +, -, *, / and sqrt round as the scalar code does; numpy's
+    exp, sin and cos may differ from math's in the last bit, so the node arrays agree with
+    integrate_flight to ~1e-12 relative, not bitwise (tests). The end conditions are found
+    from the stored node rows after the loop, which runs until every flight has ended
+    (checked every CHECK_EVERY steps). The GroupTrajectory arrays are views of shared
+    (nodes, flights) arrays.
+    """
+    configs = list(configs)
+    first = configs[0]
+    dt = first.dt
+    if not (math.isfinite(dt) and 1e-7 <= dt <= 1.0):
+        raise ConfigurationError(f"dt={dt!r}: accepted is a number in [1e-7, 1] s")
+    vehicles = [build_vehicle(c) for c in configs]
+    siad = vehicles[0].siad
+    shell = vehicles[0].aeroshell
+    for c, veh in zip(configs, vehicles):
+        if c.dt != dt or c.atmosphere != "glenn" or veh.siad is not siad:
+            raise ConfigurationError(
+                "integrate_flights: all flights need the Glenn atmosphere, one SIAD, one dt"
+            )
+        if siad is not None and not (math.isfinite(c.deploy_mach) and 0.0 < c.deploy_mach <= 10.0):
+            raise ConfigurationError(f"deploy mach={c.deploy_mach!r}: accepted is a number in (0, 10]")
+        if siad is not None and int(c.deploy_check_every) < 1:
+            raise ConfigurationError(f"check_every={c.deploy_check_every!r}: accepted is an integer >= 1")
+    n = len(configs)
+
+    def column(values):
+        return np.array(values, dtype=float)
+
+    scale = column([c.density_scale for c in configs])
+    duration = column([veh.inflation_duration for veh in vehicles])
+    deploy_mach = column([c.deploy_mach for c in configs])
+    check_every = np.array([int(c.deploy_check_every) for c in configs])
+    every_step = bool(np.all(check_every == 1))
+    floor = column([c.end.mach_floor for c in configs])
+    min_alt = column([c.end.min_altitude for c in configs])
+    time_limit = column([c.end.max_time - 1e-9 for c in configs])
+    base_mass = column([veh.base_mass for veh in vehicles])
+    base_iyy = column([veh.base_iyy for veh in vehicles])
+    shell_columns = _Columns(StaticAeroTable.from_file(shell.table_file))
+    shell_cm_scale = column([v.tables.aeroshell_cm_alpha_scale for v in vehicles])
+    if siad is not None:
+        siad_columns = _Columns(StaticAeroTable.from_file(siad.table_file))
+        cl_scale = column([v.tables.siad_cl_alpha_scale for v in vehicles])
+        cm_scale = column([v.tables.siad_cm_alpha_scale for v in vehicles])
+        t_diameter, d_mass = siad.diameter, siad.inflated.mass - siad.stowed.mass
+        d_iyy = siad.inflated.iyy - siad.stowed.iyy
+    sound_factor = GAMMA * GAS_CONSTANT
+    g, radius = MARS.gravity, MARS.radius
+    h = column([c.initial.altitude for c in configs])
+    tc = np.where(h < 7000.0, -31.0 - 0.000998 * h, -23.4 - 0.00222 * h)
+    v = column([c.initial.mach for c in configs]) * np.sqrt(sound_factor * (tc + 273.15))
+    gamma = np.radians(column([c.initial.flight_path_angle_deg for c in configs]))
+    deploy = np.full(n, np.nan)
+    waiting = siad is not None  # some flight has not deployed yet
+    inflating = False  # some flight has deployed
+    zeros = np.zeros(n)
+    names = ("mach", "f", "heave", "damping", "stiffness")
+    end_node = np.full(n, -1)  # the node at which each flight ends (-1: not yet)
+    end_reason = np.zeros(n, dtype=int)  # index into END_REASONS
+    # rows for the longest flight allowed (np.empty reserves address space; only the rows
+    # written are touched)
+    max_nodes = int(max(c.end.max_time for c in configs) / dt) + 2
+    buffers = {name: np.empty((max_nodes, n)) for name in names}
+    step = 0
+    with np.errstate(all="ignore"):  # flights that ended keep going until the last one ends
+        while True:
+            row = step
+            t = step * dt
+            if float(h.min()) >= 7000.0:
+                tc = -23.4 - 0.00222 * h
+            else:
+                tc = np.where(h < 7000.0, -31.0 - 0.000998 * h, -23.4 - 0.00222 * h)
+            rho = 0.699 * np.exp(-0.00009 * h) / (0.1921 * (tc + 273.1)) * scale
+            mach = v / np.sqrt(sound_factor * (tc + 273.15))
+            if inflating:
+                fraction = np.where(
+                    t > deploy, np.where(duration <= 0.0, 1.0, np.minimum((t - deploy) / duration, 1.0)), 0.0
+                )
+            else:
+                fraction = zeros
+            cd, cl, cm = shell_columns(mach)
+            cm = cm * shell_cm_scale
+            diameter, mass, iyy = shell.diameter, base_mass, base_iyy
+            if inflating:
+                f = np.minimum(fraction, 1.0)
+                t_cd, t_cl, t_cm = siad_columns(mach)
+                cd = cd + f * (t_cd - cd)
+                cl = cl + f * (t_cl * cl_scale - cl)
+                cm = cm + f * (t_cm * cm_scale - cm)
+                diameter = diameter + f * (t_diameter - diameter)
+                mass = mass + f * d_mass
+                iyy = iyy + f * d_iyy
+            area = math.pi * diameter * diameter / 4.0
+            k = rho * v * area / (2.0 * mass)
+            buffers["mach"][row] = mach
+            buffers["f"][row] = fraction
+            buffers["heave"][row] = -k * cl
+            buffers["damping"][row] = k * mass * diameter * diameter / (2.0 * iyy)
+            buffers["stiffness"][row] = -(rho * v * v * area * diameter / (2.0 * iyy)) * cm
+            # end conditions in integrate_flight's order: mach_floor, ground, time_limit
+            ending = (mach <= floor) | (h <= min_alt) | (t >= time_limit)
+            new = ending & (end_node < 0)
+            if new.any():
+                end_node[new] = step
+                end_reason[new] = np.where((mach <= floor)[new], 0, np.where((h <= min_alt)[new], 1, 2))
+            step += 1
+            if (step - 1) % CHECK_EVERY == 0 and bool(np.all(end_node >= 0)):
+                break
+            if step >= max_nodes:
+                raise IntegrationError(f"integrate_flights: a flight did not end within {max_nodes} nodes")
+            # the deploy decision at this node acts from the next node on (as in integrate_flight)
+            if waiting and (every_step or np.any((step - 1) % check_every == 0)):
+                trigger = np.isnan(deploy) & (mach <= deploy_mach)
+                if not every_step:
+                    trigger &= (step - 1) % check_every == 0
+                if trigger.any():
+                    deploy = np.where(trigger, t, deploy)
+                    inflating = True
+                    waiting = bool(np.isnan(deploy).any())
+            sin_g = np.sin(gamma)
+            dv = -k * v * cd - g * sin_g
+            dgamma = -(g / v - v / (radius + h)) * np.cos(gamma)
+            v, gamma, h = v + dt * dv, gamma + dt * dgamma, h + dt * (v * sin_g)
+            # integrate_flight's check after each step, for the flights still flying
+            broken = ~((v > 0.0) & np.isfinite(gamma) & np.isfinite(h)) & (end_node < 0)
+            if broken.any():
+                i = int(np.argmax(broken))
+                raise IntegrationError(
+                    f"trajectory became invalid at t={step * dt:.3f} s (V={float(v[i])!r} m/s); "
+                    "check dt and the initial state"
+                )
+    nodes = step
+    arrays = {name: buffers[name][:nodes] for name in names}
+    machs = arrays["mach"]
+    times = dt * np.arange(nodes)
+    last = end_node
+    out = []
+    for i, (config, vehicle) in enumerate(zip(configs, vehicles)):
+        c = int(last[i]) + 1
+        reason = END_REASONS[int(end_reason[i])]
+        mach_i = machs[:c, i]
+        heave, damping, stiffness = (arrays[k][:c, i] for k in ("heave", "damping", "stiffness"))
+        out.append(
+            GroupTrajectory(
+                config,
+                vehicle,
+                times[:c],
+                mach_i,
+                np.clip(arrays["f"][:c, i], 0.0, 1.0) if siad is not None else np.zeros(c),
+                heave,
+                damping,
+                stiffness,
+                None if np.isnan(deploy[i]) or deploy[i] >= times[c - 1] else float(deploy[i]),
+                reason,
+                dt,
+            )
+        )
+    return out
+
+
+class _Columns:
+    """np.interp of a static table's (cd, cl_alpha, cm_alpha) at many Mach numbers, with one
+    bracket search for the three columns; the same arithmetic as np.interp inside the table
+    (slope times the offset from the left node plus its value), end values held outside."""
+
+    def __init__(self, table: StaticAeroTable):
+        x = np.asarray(table._mach, dtype=float)
+        self.x, self.lo, self.hi = x, float(x[0]), float(x[-1])
+        self.columns = []
+        for y in (table._cd, table._cl, table._cm):
+            y = np.asarray(y, dtype=float)
+            self.columns.append((y, (y[1:] - y[:-1]) / (x[1:] - x[:-1])))
+
+    def __call__(self, mach: np.ndarray) -> list[np.ndarray]:
+        m = np.minimum(np.maximum(mach, self.lo), self.hi)
+        i = np.minimum(np.searchsorted(self.x, m, side="right") - 1, self.x.size - 2)
+        dx = m - self.x[i]
+        return [slope[i] * dx + y[i] for y, slope in self.columns]
+
+
+def vectorizable(config: CaseConfig) -> tuple | None:
+    """The key under which integrate_flights can take this flight together with others, or
+    None (another atmosphere model)."""
+    if config.atmosphere != "glenn":
+        return None
+    return (config.siad, config.dt)
+
+
 def _pitch_coefficients(vehicle: Vehicle, mach, fraction, density, velocity):
     """pitch_terms(density, velocity, vehicle.aero_arrays(mach, fraction)) without C_mq
     (the same array formulas, so the same values)."""
@@ -245,9 +454,9 @@ def _pitch_coefficients(vehicle: Vehicle, mach, fraction, density, velocity):
     shell = vehicle.aeroshell
     cd, cl, cm = vehicle.aeroshell_aero.arrays(mach)
     diameter = np.full_like(mach, shell.diameter)
-    mass = np.full_like(mach, shell.mass)
-    iyy = np.full_like(mach, shell.iyy)
-    if vehicle.siad is not None:
+    mass = np.full_like(mach, vehicle.base_mass)
+    iyy = np.full_like(mach, vehicle.base_iyy)
+    if vehicle.siad is not None and vehicle.siad_aero is not None:
         active = np.nonzero(f > 0.0)[0]
         if active.size:
             fa = f[active]

@@ -8,8 +8,10 @@ lockstep does (one loop iteration = one lockstep step k, t_k = k dt):
     sample_k = sensor.sample(k, t_k, truth_k.mach, truth_k.alpha)        (sensors node)
     commands = logic.step(k, t_k, sample_k)       (deploy-logic node, on its rate ticks)
     SIAD command at k -> sim.command_siad(): inflation starts at t_k
-    parachute command at k -> the run's outcome is truth_k; the engine stops there
-    (the graph runs chute_margin_s longer, which changes none of the results)
+    parachute command at k -> sim.command_parachute(): the attitude history ends
+    there (core.stepper docstring); the run's outcome is truth_k and the engine
+    stops (the graph runs chute_margin_s longer, outside the model, which changes
+    none of the results)
     end condition met at k (mach_floor, ground, time_limit) -> stop after step k
     sim.advance()                                             (k -> k + 1)
 
@@ -78,6 +80,13 @@ class RunObservation:
     end_time: float = 0.0
     mach_alpha_10: float | None = None
     engine: str = "in-process"
+    # M_alpha=10 by the oscillation envelope (core.metrics), if reached by end_time
+    mach_alpha_10_envelope: float | None = None
+    # largest true |alpha| (deg) up to end_time, and the model ranges left by then
+    # (core.validity names, space-separated) with the earliest first time (s)
+    max_abs_alpha_deg: float | None = None
+    model_range_exceeded: str = ""
+    model_range_first_time_s: float | None = None
 
 
 def simulate(spec: RunSpec) -> RunObservation:
@@ -110,6 +119,7 @@ def simulate(spec: RunSpec) -> RunObservation:
                 if command.command == CommandType.SIAD_DEPLOY:
                     sim.command_siad()
                 else:
+                    sim.command_parachute()
                     end_reason = "parachute"
             if end_reason is None and sim.end_reason is not None:
                 end_reason = sim.end_reason
@@ -125,6 +135,12 @@ def simulate(spec: RunSpec) -> RunObservation:
     observation.end_step, observation.end_time = truth.step, truth.time
     if sim.crossing_time is not None and sim.crossing_time <= truth.time + 1e-12:
         observation.mach_alpha_10 = sim.crossing_mach
+    if sim.envelope_crossing_time is not None and sim.envelope_crossing_time <= truth.time + 1e-12:
+        observation.mach_alpha_10_envelope = sim.envelope_crossing_mach
+    left = [r for r in sim.range_monitor.summary() if r["exceeded"]]
+    observation.max_abs_alpha_deg = sim.range_monitor.max_abs_alpha_deg
+    observation.model_range_exceeded = " ".join(r["name"] for r in left)
+    observation.model_range_first_time_s = min((r["first_time_s"] for r in left), default=None)
     return observation
 
 
@@ -138,6 +154,10 @@ def observation_from_records(
     end_time: float,
     mach_alpha_10=None,
     engine: str = "ros-graph",
+    mach_alpha_10_envelope=None,
+    max_abs_alpha_deg=None,
+    model_range_exceeded: str = "",
+    model_range_first_time_s=None,
 ) -> RunObservation:
     """A RunObservation from what another engine recorded, for `--graph`.
 
@@ -145,7 +165,9 @@ def observation_from_records(
     them), or dicts with the same keys; history: DeployStateMachine.history as
     Transition objects or dicts (step, time, state, reason); faults:
     DeployStateMachine.faults; truth_at(step) -> (true Mach, true alpha rad,
-    true alpha envelope rad) at that step (trajectory and pitch topics).
+    true alpha envelope rad) at that step (trajectory and pitch topics);
+    mach_alpha_10_envelope, max_abs_alpha_deg, model_range_exceeded,
+    model_range_first_time_s: RunObservation's fields of the same names, up to end_time.
     """
     records = []
     for c in commands:
@@ -172,7 +194,18 @@ def observation_from_records(
         t = t if isinstance(t, dict) else asdict(t)
         states.append((int(t["step"]), float(t["time"]), t["state"]))
     return RunObservation(
-        records, states, list(faults), end_reason, int(end_step), float(end_time), mach_alpha_10, engine
+        records,
+        states,
+        list(faults),
+        end_reason,
+        int(end_step),
+        float(end_time),
+        mach_alpha_10,
+        engine,
+        mach_alpha_10_envelope,
+        max_abs_alpha_deg,
+        model_range_exceeded,
+        model_range_first_time_s,
     )
 
 
@@ -201,6 +234,10 @@ RESULT_COLUMNS = [
     "end_reason",
     "end_time_s",
     "mach_alpha_10",
+    "mach_alpha_10_envelope",
+    "max_abs_alpha_deg",
+    "model_range_exceeded",
+    "model_range_first_time_s",
 ]
 
 
@@ -238,6 +275,10 @@ def evaluate(spec: RunSpec, observation: RunObservation, requirements) -> dict:
         "end_reason": observation.end_reason,
         "end_time_s": observation.end_time,
         "mach_alpha_10": observation.mach_alpha_10,
+        "mach_alpha_10_envelope": observation.mach_alpha_10_envelope,
+        "max_abs_alpha_deg": observation.max_abs_alpha_deg,
+        "model_range_exceeded": observation.model_range_exceeded,
+        "model_range_first_time_s": observation.model_range_first_time_s,
     }
     failures = requirements.evaluate(row) if requirements is not None else []
     if observation.end_reason.startswith("error"):

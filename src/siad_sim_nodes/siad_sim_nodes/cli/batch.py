@@ -98,12 +98,19 @@ def cmd_sweep(args) -> int:
     if args.json:
         print(json.dumps(to_points(run.rows)))
         return 0
-    print(f"siad-sim sweep {args.parameter}: M_alpha=10 per value ({run.engine} engine)")
+    print(
+        f"siad-sim sweep {args.parameter}: M_alpha=10 per value, instantaneous |alpha| / envelope "
+        f"({run.engine} engine)"
+    )
     siads = list(dict.fromkeys(r["siad"] for r in run.rows))
     table = {(r["siad"], r["value"]): r for r in run.rows}
-    print(f"  {'value':>8} " + " ".join(f"{s:>14}" for s in siads))
+    print(f"  {'value':>8} " + " ".join(f"{s:>17}" for s in siads))
     for value in dict.fromkeys(r["value"] for r in run.rows):
-        print(f"  {value:8g} " + " ".join(f"{fmt(table[(s, value)]['mach_alpha_10']):>14}" for s in siads))
+        cells = [table[(s, value)] for s in siads]
+        print(
+            f"  {value:8g} "
+            + " ".join(f"{fmt(c['mach_alpha_10']):>8} {fmt(c['mach_alpha_10_envelope']):>8}" for c in cells)
+        )
     if args.out:
         print(f"  wrote {args.out}")
     return 0

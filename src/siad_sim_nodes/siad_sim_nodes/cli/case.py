@@ -12,7 +12,9 @@ from .args import SIAD_CHOICES, OneLineParser, add_damping_options, damping_from
 def cmd_case(args) -> int:
     from ..core import CaseConfig, run_case
 
-    config = CaseConfig(siad=SIAD_CHOICES[args.siad], damping=damping_from(args))
+    config = CaseConfig(
+        siad=SIAD_CHOICES[args.siad], damping=damping_from(args), static_model=args.static_model
+    )
     started = time.perf_counter()
     result = run_case(config)
     wall = time.perf_counter() - started
@@ -34,12 +36,32 @@ def cmd_case(args) -> int:
             f"  |alpha| > {limit:g} deg   first at Mach {summary['mach_alpha_10']:.3f} "
             f"(t = {summary['time_alpha_10_s']:.2f} s)  <- M_alpha=10"
         )
+    if summary["mach_alpha_10_envelope"] is not None:
+        print(
+            f"  envelope > {limit:g} deg  first at Mach {summary['mach_alpha_10_envelope']:.3f} "
+            f"(t = {summary['time_alpha_10_envelope_s']:.2f} s)  <- M_alpha=10 by the envelope"
+        )
+    for line in range_warnings(summary["model_ranges"]):
+        print(line)
     print(
         f"  run ended          t = {summary['time_final_s']:.2f} s at Mach {summary['mach_final']:.3f} "
         f"({summary['end_reason']})"
     )
     print(f"  wall time          {wall:.3f} s")
     return 0
+
+
+def range_warnings(ranges) -> list[str]:
+    """One line per model range the run left (validity.py): what, when, how far."""
+    lines = []
+    for r in ranges:
+        if r["exceeded"]:
+            lines.append(
+                f"  WARNING: |alpha| left the {r['name']} range (|alpha| <= {r['limit_deg']:g} deg) "
+                f"first at t = {r['first_time_s']:.2f} s, Mach {r['first_mach']:.3f}; "
+                f"max {r['max_abs_alpha_deg']:.1f} deg -- beyond it {r['beyond']}"
+            )
+    return lines
 
 
 def describe_damping(d) -> str:
@@ -77,7 +99,16 @@ def cmd_validate(args) -> int:
     )
     result = solve_numerically(problem)
     summary = result.summary()
-    summary.update({"mu": problem.mu, "nu": problem.nu, "nu_paper_eq14": problem.nu_paper})
+    passed = summary["max_abs_error_deg"] <= args.tolerance
+    summary.update(
+        {
+            "mu": problem.mu,
+            "nu": problem.nu,
+            "nu_paper_eq14": problem.nu_paper,
+            "tolerance_deg": args.tolerance,
+            "passed": passed,
+        }
+    )
     if args.json:
         print(json.dumps(summary))
     else:
@@ -88,6 +119,14 @@ def cmd_validate(args) -> int:
         )
         print(f"  {summary['cycles']:.2f} cycles, {summary['samples']} samples, dt = {summary['dt_s']:.3g} s")
         print(f"  max |alpha_numeric - alpha_analytic| = {summary['max_abs_error_deg']:.3g} deg")
+        verdict = "within" if passed else "EXCEEDS"
+        print(f"  {verdict} the tolerance of {args.tolerance:g} deg")
+    if not passed:
+        sys.stderr.write(
+            f"siad-sim validate cauchy-euler: max error {summary['max_abs_error_deg']:.3g} deg exceeds "
+            f"--tolerance {args.tolerance:g} deg\n"
+        )
+        return 1
     return 0
 
 
@@ -115,6 +154,13 @@ def add_commands(sub) -> None:
         help="isotensoid (iso, default), tension cone (tc) or aeroshell only (none)",
     )
     add_damping_options(case)
+    case.add_argument(
+        "--static-model",
+        choices=["linear", "newtonian"],
+        default="linear",
+        help="static moment: linear (the paper's Eq. 4, default) or newtonian (modified-Newtonian "
+        "C_m(alpha) and C_L(alpha) to large angles)",
+    )
     case.add_argument("--json", action="store_true", help="print one JSON object")
     case.set_defaults(handler=cmd_case)
 
@@ -138,6 +184,13 @@ def add_commands(sub) -> None:
     ce.add_argument("--v1", type=positive_float("a speed in m/s"), required=True, metavar="MPS")
     ce.add_argument(
         "--alpha0-deg", type=finite_float(-20.0, 20.0, "an angle in deg"), required=True, metavar="DEG"
+    )
+    ce.add_argument(
+        "--tolerance",
+        type=positive_float("an angle in deg"),
+        default=0.01,
+        metavar="DEG",
+        help="largest accepted |alpha_numeric - alpha_analytic| (default 0.01 deg); exit 1 beyond it",
     )
     ce.add_argument("--json", action="store_true", help="print one JSON object")
     ce.set_defaults(handler=cmd_validate)

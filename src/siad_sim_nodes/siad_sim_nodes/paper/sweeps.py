@@ -29,6 +29,7 @@ class SweepPoint:
     mach_alpha_10: float | None
     time_alpha_10_s: float | None
     mach_final: float
+    mach_alpha_10_envelope: float | None = None
 
     def as_dict(self) -> dict:
         return {
@@ -38,6 +39,7 @@ class SweepPoint:
             "mach_alpha_10": self.mach_alpha_10,
             "time_alpha_10_s": self.time_alpha_10_s,
             "mach_final": self.mach_final,
+            "mach_alpha_10_envelope": self.mach_alpha_10_envelope,
         }
 
 
@@ -62,6 +64,7 @@ def run_sweep(
                 summary["mach_alpha_10"],
                 summary["time_alpha_10_s"],
                 summary["mach_final"],
+                summary["mach_alpha_10_envelope"],
             )
         )
         if progress:
