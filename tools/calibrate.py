@@ -12,10 +12,14 @@ The constraints are the paper's own statements (physics notes, "Given by the pap
 each with a tolerance that says how it is read:
 
 quantitative
-  nominal_iso, nominal_tc   M_alpha=10 = 2.37 / 2.15 within 0.03: half the half-cycle step
-                            of the instantaneous figure of merit at the crossing (0.05-0.08
-                            Mach, metrics module docstring), below which the paper's own
-                            number cannot be resolved
+  nominal_iso, nominal_tc   M_alpha=10 = 2.37 / 2.15: the envelope figure of merit within
+                            0.04 and the instantaneous one within 0.06. The paper's number is
+                            an instantaneous value, which jumps by half a cycle (0.05-0.06
+                            Mach at the crossing) when a peak passes 10 deg; no reconstruction
+                            can be expected to reproduce the paper's phase, so the
+                            instantaneous tolerance is one such step and the continuous
+                            envelope value (which also moves by +-0.02 with the oscillation
+                            phase at deployment, docs/calibration.md) must be within 0.04
   cap_1.5                   "little benefit" above C_mq,max = 1.5: M_alpha=10 within 0.1 of
                             nominal for caps 1.5 and 2.0, both SIADs
   murman_0.18               tension cone with C_mq,max = 0.18 below 10 deg until subsonic:
@@ -71,7 +75,8 @@ SWEEPS = {
 }
 PAPER = {"isotensoid": 2.37, "tension_cone": 2.15}
 TOLERANCE = {
-    "nominal": 0.03,
+    "nominal": 0.06,
+    "nominal_envelope": 0.04,
     "cap": 0.1,
     "delta_mach_relative": 0.2,
     "monotone": 0.01,
@@ -123,13 +128,19 @@ def evaluate(candidate: dict | None = None) -> tuple[list[Check], dict]:
         return "never" if x is None else f"{x:.3f}"
 
     for s, short in (("isotensoid", "iso"), ("tension_cone", "tc")):
-        ok = nominal[s] is not None and abs(nominal[s] - PAPER[s]) <= TOLERANCE["nominal"]
+        envelope = env[(s, "nominal", 0.0)]
+        ok = (
+            nominal[s] is not None
+            and envelope is not None
+            and abs(nominal[s] - PAPER[s]) <= TOLERANCE["nominal"]
+            and abs(envelope - PAPER[s]) <= TOLERANCE["nominal_envelope"]
+        )
         checks.append(
             Check(
                 f"nominal_{short}",
                 f"M_alpha=10 = {PAPER[s]} ({s.replace('_', ' ')})",
-                f"+-{TOLERANCE['nominal']}",
-                f"{fmt(nominal[s])} (envelope {fmt(env[(s, 'nominal', 0.0)])})",
+                f"envelope +-{TOLERANCE['nominal_envelope']}, instantaneous +-{TOLERANCE['nominal']}",
+                f"{fmt(envelope)} envelope, {fmt(nominal[s])} instantaneous",
                 ok,
             )
         )
@@ -310,21 +321,35 @@ def table(checks: list[Check]) -> str:
 
 
 def admissible_ranges(steps: dict[str, list[float]]) -> dict[str, tuple[float, float]]:
-    """One at a time, the range of each uq table factor over which every constraint that the
-    packaged tables meet still holds (factors on the packaged parameters)."""
+    """One at a time, the interval around 1 of each uq table factor over which every
+    constraint that the packaged tables meet still holds (factors on the packaged
+    parameters): walking out from 1 on the given grid until the first value that breaks one."""
     base = {c.name for c in evaluate()[0] if c.ok}
     out = {}
     for name, values in steps.items():
-        good = []
-        for v in values:
+
+        def holds(v, name=name):
             candidate = {name: v}
             if name == "siad_cm_alpha_scale":
                 candidate = {"iso_cm_alpha_scale": v, "tc_cm_alpha_scale": v}
             checks, _ = evaluate(candidate)
-            if base <= {c.name for c in checks if c.ok}:
-                good.append(v)
-        out[name] = (min(good), max(good)) if good else (math.nan, math.nan)
-        print(f"{name}: admissible {out[name]} of {values}", flush=True)
+            broken = sorted(base - {c.name for c in checks if c.ok})
+            print(f"  {name} = {v}: {'holds' if not broken else 'breaks ' + ', '.join(broken)}", flush=True)
+            return not broken
+
+        lower = [v for v in sorted(values) if v < 1.0][::-1]
+        upper = [v for v in sorted(values) if v > 1.0]
+        lo = hi = 1.0
+        for v in lower:
+            if not holds(v):
+                break
+            lo = v
+        for v in upper:
+            if not holds(v):
+                break
+            hi = v
+        out[name] = (lo, hi)
+        print(f"{name}: admissible [{lo}, {hi}]", flush=True)
     return out
 
 
@@ -346,10 +371,24 @@ def main(argv=None) -> int:
     if args.ranges:
         admissible_ranges(
             {
-                "cmq_shoulder_scale": [0.96, 0.97, 0.98, 0.99, 1.0, 1.01, 1.02, 1.03, 1.04],
-                "cmq_edge_scale": [0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2],
-                "cmq_core_width_scale": [0.5, 0.67, 0.83, 1.0, 1.33, 1.67, 2.0],
-                "siad_cm_alpha_scale": [0.9, 0.95, 1.0, 1.05, 1.1],
+                "cmq_shoulder_scale": [
+                    0.94,
+                    0.95,
+                    0.96,
+                    0.97,
+                    0.98,
+                    0.99,
+                    1.0,
+                    1.01,
+                    1.02,
+                    1.03,
+                    1.04,
+                    1.05,
+                    1.06,
+                ],
+                "cmq_edge_scale": [0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0, 1.05, 1.1, 1.15, 1.2, 1.25, 1.3],
+                "cmq_core_width_scale": [0.33, 0.5, 0.67, 0.83, 1.0, 1.33, 1.67, 2.0, 2.5, 3.0],
+                "siad_cm_alpha_scale": [0.9, 0.92, 0.94, 0.96, 0.98, 1.0, 1.02, 1.04, 1.06, 1.08, 1.1],
             }
         )
     return 0 if all(c.ok for c in checks) else 1

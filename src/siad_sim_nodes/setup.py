@@ -13,8 +13,8 @@ setup(
     version="0.1.0",
     description="ROS 2 nodes and command line of the siad-sim SIAD deployment simulator",
     packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
-    # files inside the python package (siad_sim_nodes/data/*.csv, siad_sim_nodes/config/*.yaml)
-    package_data={PACKAGE: ["data/*.csv", "config/*.yaml"]},
+    # files inside the python package (data/*.csv, config/*.yaml, uq/*.yaml of siad_sim_nodes)
+    package_data={PACKAGE: ["data/*.csv", "config/*.yaml", "uq/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),

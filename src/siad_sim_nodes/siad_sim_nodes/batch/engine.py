@@ -315,22 +315,15 @@ def run_batch(
     models = _Models(model)
     store = _Trajectories(configs, group_of)
     blocks = _blocks(configs, group_of)
-    store.prepare(group_of[i] for block in blocks for i in block)
-    results: list = [None] * len(configs)
     for block in blocks:
         # cases that refine the same steps next to each other: the refined cases of a step
         # are then a few contiguous runs (refinement depends on the group and the Mach
-        # shift; _PitchBatch.run)
-        # (and among many trajectories, cases by deploy time: their inflation kinks are then
-        # contiguous too)
-        block.sort(
-            key=lambda i: (
-                _deploy_order(store.get(group_of[i])),
-                group_of[i],
-                configs[i].damping.delta_mach,
-                i,
-            )
-        )
+        # shift; _PitchBatch.run); the groups in that order are also the order in which
+        # integrate_flights lays out their columns, so a block reads them without a gather
+        block.sort(key=lambda i: (group_of[i], configs[i].damping.delta_mach, i))
+    store.prepare(group_of[i] for block in blocks for i in block)
+    results: list = [None] * len(configs)
+    for block in blocks:
         solved = _PitchBatch(
             [models(configs[i]) for i in block],
             [configs[i] for i in block],
@@ -345,8 +338,35 @@ def run_batch(
     return results
 
 
-def _deploy_order(trajectory) -> float:
-    return math.inf if trajectory.deploy_time is None else float(trajectory.deploy_time)
+def _padded(groups, width: int, names) -> dict:
+    """Per name, the groups' node arrays as (width, groups) columns, each held at its last
+    value past its end. Groups from one integrate_flights call are gathered from its shared
+    (nodes, flights) arrays in one step per name; others are padded one by one."""
+    blocks = {id(g.block[0]) for g in groups if g.block is not None}
+    if len(blocks) == 1 and all(g.block is not None for g in groups):
+        shared, _ = groups[0].block
+        columns = np.array([g.block[1] for g in groups])
+        count = np.array([g.count for g in groups])
+        every = columns.size == shared["mach"].shape[1] and bool(np.all(columns == np.arange(columns.size)))
+        if every and shared["mach"].shape[0] >= width:
+            # the shared arrays themselves (integrate_flights reserves rows past the longest
+            # flight): hold each column at its last value past its end, in place (nothing
+            # reads a flight's rows past its end but this padding)
+            out = {name: shared[name][:width] for name in names}
+            for i, c in enumerate(count.tolist()):
+                for name in names:
+                    out[name][c:, i] = out[name][c - 1, i]
+            return out
+    return {
+        name: np.stack(
+            [
+                np.concatenate([getattr(g, name), np.full(width - g.count, getattr(g, name)[-1])])
+                for g in groups
+            ],
+            axis=1,
+        )
+        for name in names
+    }
 
 
 class _Models:
@@ -674,20 +694,7 @@ class _PitchBatch:
         # group node arrays padded with their last value (coefficients beyond a group's
         # end never reach its results)
         # (nodes, groups), so that picking the cases' columns gives contiguous node rows
-        self.pad = {
-            name: np.stack(
-                [
-                    np.concatenate([getattr(g, name), np.full(width - g.count, getattr(g, name)[-1])])
-                    for g in self.groups
-                ],
-                axis=1,
-            )
-            for name in ("mach", "fraction", "heave", "damping", "stiffness")
-        }
-        # the aeroshell phase's Mach interpolation depends on the group only
-        i_a, w_a = self.tables.locate(self.pad["mach"])
-        self.pad["base_a"] = i_a * self.tables.cols
-        self.pad["w_a"] = w_a
+        self.pad = _padded(self.groups, width, ("mach", "fraction", "heave", "damping", "stiffness"))
         d = [c.damping for c in configs]
         self.shift_mach = np.array([p.delta_mach for p in d])
         self.scale = np.array([p.scale for p in d])
@@ -711,10 +718,20 @@ class _PitchBatch:
         sl = slice(k0, k1 + 1)
         pad = self.pad
         tab = self.tables
-        f = pad["fraction"][sl][:, g]
-        dmp = pad["damping"][sl][:, g]
-        mach = pad["mach"][sl][:, g]
-        stiff = pad["stiffness"][sl][:, g]
+        if g.size == pad["mach"].shape[1] and bool(np.all(g == np.arange(g.size))):
+
+            def columns(name):
+                return pad[name][sl]
+
+        else:
+
+            def columns(name):
+                return np.take(pad[name][sl], g, axis=1)
+
+        f = columns("fraction")
+        dmp = columns("damping")
+        mach = columns("mach")
+        stiff = columns("stiffness")
         siad = f >= 1.0
         all_siad, any_siad = bool(siad.all()), bool((f > 0.0).any())
         blend = ((f > 0.0) & ~siad).any(axis=1)
@@ -725,7 +742,8 @@ class _PitchBatch:
             ds_s = dmp * self.scale[cases]
             dcap_s = dmp * self.cap[cases]
         if not all_siad:  # aeroshell phase: the case's unshifted table, scale 1, no cap
-            base_a, w_a = pad["base_a"][sl][:, g], pad["w_a"][sl][:, g]
+            i_a, w_a = tab.locate(mach)
+            base_a = i_a * tab.cols
             if self.table_a.any():
                 base_a = base_a + self.table_a[cases] * tab.table_size
         if all_siad:
@@ -740,9 +758,7 @@ class _PitchBatch:
         extra = None
         if blend.any():
             extra = [list(x) for x in (base_s, w_s, ds_s, dcap_s, base_a, w_a, dmp, f)]
-        rows = _Rows(
-            [list(x) for x in (base, w, ds, dcap, pad["heave"][sl][:, g], stiff)], blend.tolist(), extra
-        )
+        rows = _Rows([list(x) for x in (base, w, ds, dcap, columns("heave"), stiff)], blend.tolist(), extra)
         m = self.m
         steps = (f.shape[0] - 1) // m
         kink = self._kinks(f, mach, cases).reshape(steps, m, -1).any(axis=1)

@@ -70,6 +70,9 @@ class GroupTrajectory:
     deploy_time: float | None
     end_reason: str
     dt: float
+    # integrate_flights: its shared (nodes, flights) arrays (mach, fraction, heave, damping,
+    # stiffness) and this flight's column, for gathering many flights at once
+    block: tuple[dict, int] | None = None
 
     @property
     def count(self) -> int:
@@ -247,6 +250,7 @@ def integrate_flight(config: CaseConfig) -> GroupTrajectory:
 VECTOR_MIN_GROUPS = 4  # integrate_flights pays off from this many flights of one SIAD and dt
 CHECK_EVERY = 32  # steps between integrate_flights' checks whether every flight has ended
 END_REASONS = ("mach_floor", "ground", "time_limit")
+PAD_ROWS = 2048  # rows integrate_flights reserves past the last node (engine.CHUNK_STEPS x 16)
 
 
 def integrate_flights(configs) -> list[GroupTrajectory]:
@@ -312,14 +316,20 @@ def integrate_flights(configs) -> list[GroupTrajectory]:
     deploy = np.full(n, np.nan)
     waiting = siad is not None  # some flight has not deployed yet
     inflating = False  # some flight has deployed
-    zeros = np.zeros(n)
+    zeros, ones = np.zeros(n), np.ones(n)
+    # every flight fully inflated: the SIAD's columns alone (integrate_flight's blend at f = 1,
+    # shell + (siad - shell), equals them to rounding) and the inflated mass properties
+    inflated = False
+    if siad is not None:
+        full_diameter = shell.diameter + (t_diameter - shell.diameter)
+        full_mass, full_iyy = base_mass + d_mass, base_iyy + d_iyy
     names = ("mach", "f", "heave", "damping", "stiffness")
     end_node = np.full(n, -1)  # the node at which each flight ends (-1: not yet)
     end_reason = np.zeros(n, dtype=int)  # index into END_REASONS
     # rows for the longest flight allowed (np.empty reserves address space; only the rows
     # written are touched)
     max_nodes = int(max(c.end.max_time for c in configs) / dt) + 2
-    buffers = {name: np.empty((max_nodes, n)) for name in names}
+    buffers = {name: np.empty((max_nodes + PAD_ROWS, n)) for name in names}
     step = 0
     with np.errstate(all="ignore"):  # flights that ended keep going until the last one ends
         while True:
@@ -331,16 +341,24 @@ def integrate_flights(configs) -> list[GroupTrajectory]:
                 tc = np.where(h < 7000.0, -31.0 - 0.000998 * h, -23.4 - 0.00222 * h)
             rho = 0.699 * np.exp(-0.00009 * h) / (0.1921 * (tc + 273.1)) * scale
             mach = v / np.sqrt(sound_factor * (tc + 273.15))
-            if inflating:
+            if inflated:
+                fraction = ones
+            elif inflating:
                 fraction = np.where(
                     t > deploy, np.where(duration <= 0.0, 1.0, np.minimum((t - deploy) / duration, 1.0)), 0.0
                 )
+                inflated = not waiting and bool(np.all(fraction >= 1.0))
             else:
                 fraction = zeros
-            cd, cl, cm = shell_columns(mach)
-            cm = cm * shell_cm_scale
-            diameter, mass, iyy = shell.diameter, base_mass, base_iyy
-            if inflating:
+            if inflated:
+                cd, cl, cm = siad_columns(mach)
+                cl, cm = cl * cl_scale, cm * cm_scale
+                diameter, mass, iyy = full_diameter, full_mass, full_iyy
+            else:
+                cd, cl, cm = shell_columns(mach)
+                cm = cm * shell_cm_scale
+                diameter, mass, iyy = shell.diameter, base_mass, base_iyy
+            if inflating and not inflated:
                 f = np.minimum(fraction, 1.0)
                 t_cd, t_cl, t_cm = siad_columns(mach)
                 cd = cd + f * (t_cd - cd)
@@ -360,6 +378,11 @@ def integrate_flights(configs) -> list[GroupTrajectory]:
             ending = (mach <= floor) | (h <= min_alt) | (t >= time_limit)
             new = ending & (end_node < 0)
             if new.any():
+                if not np.all(v[new] > 0.0):
+                    raise IntegrationError(
+                        f"trajectory became invalid at t={t:.3f} s (V={float(v[new].min())!r} m/s); "
+                        "check dt and the initial state"
+                    )
                 end_node[new] = step
                 end_reason[new] = np.where((mach <= floor)[new], 0, np.where((h <= min_alt)[new], 1, 2))
             step += 1
@@ -380,16 +403,27 @@ def integrate_flights(configs) -> list[GroupTrajectory]:
             dv = -k * v * cd - g * sin_g
             dgamma = -(g / v - v / (radius + h)) * np.cos(gamma)
             v, gamma, h = v + dt * dv, gamma + dt * dgamma, h + dt * (v * sin_g)
-            # integrate_flight's check after each step, for the flights still flying
-            broken = ~((v > 0.0) & np.isfinite(gamma) & np.isfinite(h)) & (end_node < 0)
-            if broken.any():
-                i = int(np.argmax(broken))
-                raise IntegrationError(
-                    f"trajectory became invalid at t={step * dt:.3f} s (V={float(v[i])!r} m/s); "
-                    "check dt and the initial state"
-                )
+            # integrate_flight's check after each step, for the flights still flying (every
+            # CHECK_EVERY steps: a non-finite state stays non-finite, and a flight whose speed
+            # fell to 0 or below is caught where it would end, below)
+            if step % CHECK_EVERY == 0:
+                broken = ~(np.isfinite(v) & np.isfinite(gamma) & np.isfinite(h)) & (end_node < 0)
+                if broken.any():
+                    i = int(np.argmax(broken))
+                    raise IntegrationError(
+                        f"trajectory became invalid before t={step * dt:.3f} s (V={float(v[i])!r} m/s); "
+                        "check dt and the initial state"
+                    )
     nodes = step
     arrays = {name: buffers[name][:nodes] for name in names}
+    # the batch engine pads these past each flight's end in place (engine._padded): the
+    # whole buffers, with PAD_ROWS rows to spare beyond the last node
+    reach = nodes + PAD_ROWS
+    shared = {
+        "mach": buffers["mach"][:reach],
+        "fraction": buffers["f"][:reach],
+        **{k: buffers[k][:reach] for k in ("heave", "damping", "stiffness")},
+    }
     machs = arrays["mach"]
     times = dt * np.arange(nodes)
     last = end_node
@@ -412,6 +446,7 @@ def integrate_flights(configs) -> list[GroupTrajectory]:
                 None if np.isnan(deploy[i]) or deploy[i] >= times[c - 1] else float(deploy[i]),
                 reason,
                 dt,
+                (shared, i),
             )
         )
     return out
@@ -419,22 +454,27 @@ def integrate_flights(configs) -> list[GroupTrajectory]:
 
 class _Columns:
     """np.interp of a static table's (cd, cl_alpha, cm_alpha) at many Mach numbers, with one
-    bracket search for the three columns; the same arithmetic as np.interp inside the table
-    (slope times the offset from the left node plus its value), end values held outside."""
+    bracket search and one gather for the three columns; the same arithmetic as np.interp
+    inside the table (slope times the offset from the left node plus its value), end values
+    held outside."""
 
     def __init__(self, table: StaticAeroTable):
         x = np.asarray(table._mach, dtype=float)
         self.x, self.lo, self.hi = x, float(x[0]), float(x[-1])
-        self.columns = []
-        for y in (table._cd, table._cl, table._cm):
-            y = np.asarray(y, dtype=float)
-            self.columns.append((y, (y[1:] - y[:-1]) / (x[1:] - x[:-1])))
+        ys = [np.asarray(y, dtype=float) for y in (table._cd, table._cl, table._cm)]
+        slopes = [(y[1:] - y[:-1]) / (x[1:] - x[:-1]) for y in ys]
+        # per interval: (slope, left value) of each column, shape (intervals, 2, 3)
+        self.coefficients = np.stack(
+            [np.stack(slopes, axis=1), np.stack([y[:-1] for y in ys], axis=1)], axis=1
+        )
+        self.last = x.size - 2
 
-    def __call__(self, mach: np.ndarray) -> list[np.ndarray]:
+    def __call__(self, mach: np.ndarray) -> np.ndarray:
+        """(3, flights): cd, cl_alpha, cm_alpha."""
         m = np.minimum(np.maximum(mach, self.lo), self.hi)
-        i = np.minimum(np.searchsorted(self.x, m, side="right") - 1, self.x.size - 2)
-        dx = m - self.x[i]
-        return [slope[i] * dx + y[i] for y, slope in self.columns]
+        i = np.minimum(np.searchsorted(self.x, m, side="right") - 1, self.last)
+        c = self.coefficients[i]  # (flights, 2, 3)
+        return (c[:, 0] * (m - self.x[i])[:, None] + c[:, 1]).T
 
 
 def vectorizable(config: CaseConfig) -> tuple | None:

@@ -12,10 +12,10 @@ import os
 import sys
 
 from ..errors import ConfigurationError, IntegrationError, SiadSimError
-from . import batch, campaign, case, recording, run, visualization
+from . import batch, campaign, case, recording, run, uq, visualization
 from .args import OneLineParser
 
-COMMAND_MODULES = (case, run, batch, recording, visualization, campaign)
+COMMAND_MODULES = (case, run, batch, recording, visualization, campaign, uq)
 
 
 def build_parser() -> OneLineParser:
