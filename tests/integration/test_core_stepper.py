@@ -130,3 +130,43 @@ def test_initial_alpha_beyond_the_limit_is_a_crossing_at_t0():
     stepper = StepSimulation(CaseConfig(initial=sim.InitialState(alpha_deg=12.0)))
     assert stepper.crossing_time == 0.0
     assert stepper.crossing_mach == pytest.approx(6.0, rel=1e-12)
+
+
+def test_envelope_figure_of_merit_agrees(pair):
+    """Both paths find the same peaks (alpha-dot events on their dense outputs), so their
+    envelope figures of merit agree as their crossings do (MACH_TOLERANCE)."""
+    _, ref, (_, _, _, stepper) = pair
+    assert ref.mach_alpha_limit_envelope is not None and stepper.envelope_crossing_mach is not None
+    assert abs(stepper.envelope_crossing_mach - ref.mach_alpha_limit_envelope) < MACH_TOLERANCE
+
+
+def test_model_ranges_agree_with_the_reference_summary(pair):
+    """The stepper's RangeMonitor and run_case's range_report: the same ranges left, first
+    times within one node interval (both interpolate between node samples; the peaks come
+    from two integrators) and maxima within RMS_WHOLE_RUN_DEG (the maxima come late in the
+    limit cycle, where the two paths differ most; measured 1.4e-3 deg, tc)."""
+    _, ref, (_, _, _, stepper) = pair
+    reference = {r["name"]: r for r in ref.summary()["model_ranges"]}
+    for row in stepper.range_monitor.summary():
+        other = reference[row["name"]]
+        assert row["exceeded"] == other["exceeded"]
+        if row["exceeded"]:
+            assert abs(row["first_time_s"] - other["first_time_s"]) <= 0.01
+            assert abs(row["max_abs_alpha_deg"] - other["max_abs_alpha_deg"]) < RMS_WHOLE_RUN_DEG
+
+
+def test_parachute_command_ends_the_attitude_history():
+    """core.stepper docstring: the pitch model stops at the parachute command; the state of
+    the command's step is kept, every later one is NaN and marked outside the model."""
+    stepper = StepSimulation(CaseConfig(siad="iso", end=sim.EndConditions(max_time=0.2)))
+    for _ in range(5):
+        stepper.advance()
+    at_command = stepper.truth
+    assert stepper.command_parachute() is True and stepper.command_parachute() is False
+    assert stepper.truth == at_command and at_command.attitude_modelled
+    after = stepper.advance()
+    assert not after.attitude_modelled and stepper.outside_model_since == at_command.time
+    assert math.isnan(after.alpha) and math.isnan(after.alpha_dot) and math.isnan(after.alpha_envelope)
+    assert after.mach < at_command.mach  # the trajectory goes on (the clock needs it)
+    while stepper.end_reason is None:
+        assert math.isnan(stepper.advance().alpha)

@@ -16,10 +16,13 @@ import pytest
 
 from siad_sim_nodes.core.aerodynamics import (
     StaticAeroTable,
+    StaticShape,
     cp_max,
+    newtonian_forebody,
     newtonian_lift_drag_slopes,
     newtonian_sphere_cone,
 )
+from siad_sim_nodes.core.tables import data_path, read_table
 from siad_sim_nodes.core.vehicle import ISOTENSOID, TENSION_CONE, Aeroshell
 
 
@@ -184,3 +187,40 @@ def test_constant_table():
     aero = StaticAeroTable.constant(1.6, -1.6, -0.15)
     for m in (0.1, 3.0, 50.0, 500.0):
         assert aero.scalars(m) == [1.6, -1.6, -0.15]
+
+
+# --- large angles: modified Newtonian forebody (the `newtonian` static model) --------------------
+
+
+def test_numerical_newtonian_matches_the_closed_forms_without_shadow():
+    """Below alpha = half-angle (70 deg) no surface is shadowed and the closed forms of the
+    physics notes are exact; the Gauss-Legendre / midpoint integral matches them to 1e-6."""
+    alpha = np.radians([0.0, 5.0, 20.0, 45.0, 69.0])
+    c_a, c_n, _ = newtonian_forebody(alpha, 1.84)
+    for a, ca, cn in zip(alpha, c_a, c_n):
+        ca_closed, cn_closed = newtonian_sphere_cone(1.84, 70.0, 0.5, float(a))
+        assert ca == pytest.approx(ca_closed, abs=1e-6) and cn == pytest.approx(cn_closed, abs=1e-6)
+
+
+def test_newtonian_moment_slope_is_the_physics_notes_value():
+    """C_m_alpha about x_cg/d = 0.3 at Cp_max = 1.84: ~ -0.16 /rad (physics notes); the
+    integral gives -0.1559, within the notes' two significant digits (5 %)."""
+    a = 1e-4
+    _, _, c_m = newtonian_forebody(np.array([a]), 1.84)
+    assert c_m[0] / a == pytest.approx(-0.16, rel=0.05)
+
+
+def test_large_alpha_table_is_the_formula_and_its_shapes_are_odd_and_even():
+    table = read_table(data_path("aeroshell_large_alpha.csv"), require_provenance=True)
+    alpha = np.radians(table.column("alpha_deg"))
+    pick = np.arange(0, alpha.size, 60)  # every 15 deg
+    c_a, c_n, c_m = newtonian_forebody(alpha[pick], 1.84)
+    for name, values in (("ca", c_a), ("cn", c_n), ("cm", c_m)):
+        np.testing.assert_allclose(table.column(name)[pick], values, atol=1e-6)  # 6 decimals written
+    shape = StaticShape.aeroshell()
+    for deg in (5.0, 40.0, 100.0):
+        a = math.radians(deg)
+        assert shape.moment(-a) == -shape.moment(a) and shape.lift_ratio(-a) == shape.lift_ratio(a)
+    assert shape.moment(1e-3) == pytest.approx(1e-3, rel=1e-3)  # ~alpha for small alpha
+    assert shape.lift_ratio(0.0) == 1.0
+    assert shape.moment(math.radians(179.0)) == pytest.approx(0.0, abs=1e-6)  # forebody in shadow

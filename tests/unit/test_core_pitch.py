@@ -298,3 +298,86 @@ def test_segment_integrator_raises_integration_error_on_nan():
 
 def test_step_failure_is_an_arithmetic_error():
     assert issubclass(StepFailure, ArithmeticError)
+
+
+# --- crossings and peaks inside a step (core.pitch and core.rk45 module docstrings) -----------
+
+
+def exact_peaks(osc, a0, span):
+    """Times and values of the extrema of the exact solution: alpha' = 0, by brentq between
+    sign changes of alpha' on a fine grid."""
+    t = np.linspace(0.0, span, 400_001)
+    _, r = osc.exact(t, a0, 0.0)
+    idx = np.nonzero(np.sign(r[1:]) != np.sign(r[:-1]))[0]
+    times = [brentq(lambda x: osc.exact(x, a0, 0.0)[1], t[i], t[i + 1], xtol=1e-14) for i in idx if i > 0]
+    return np.array(times), osc.exact(np.array(times), a0, 0.0)[0]
+
+
+@pytest.mark.parametrize("margin", [1e-5, 1e-4])
+def test_a_peak_that_barely_reaches_the_threshold_is_a_crossing(margin):
+    """The threshold sits just below the 4th peak: |alpha| stays above it for ~1-3 ms, far
+    shorter than a solver step (~30 ms), so neither step end sees it. Both integrators must
+    report the crossing on the rise to that peak (not half a cycle later at the next one).
+    Accuracy as test_first_crossing_is_located_accurately (5 x the solution tolerance)."""
+    osc = Oscillator(-0.08, 3.0)
+    a0 = 2.0 * DEG
+    peak_t, peak_a = exact_peaks(osc, a0, 3.0)
+    k = 3
+    threshold = abs(peak_a[k]) * (1.0 - margin)
+    sign = math.copysign(1.0, peak_a[k])
+    t_star = brentq(
+        lambda x: sign * osc.exact(x, a0, 0.0)[0] - threshold, peak_t[k - 1], peak_t[k], xtol=1e-14
+    )
+    ref = integrate_pitch(osc.nodes, a0, 0.0, threshold_deg=threshold / DEG, sample=False)
+    _, _, seg = segment_solve(osc, a0, 0.0, threshold / DEG)
+    bound = SCIPY_BOUND * (ATOL + RTOL * threshold)
+    _, rate = osc.exact(t_star, a0, 0.0)
+    for t_found in (ref.crossing_time, seg):
+        assert t_found is not None and peak_t[k - 1] < t_found < peak_t[k] + 1e-9
+        # within the error of the solution in |alpha|, converted to time by the slope there
+        # (small this close to the peak: ~1e-4 s)
+        assert abs(abs(osc.exact(t_found, a0, 0.0)[0]) - threshold) < 2 * bound
+        assert abs(t_found - t_star) < 2 * bound / abs(rate)
+
+
+def test_a_peak_just_below_the_threshold_is_not_a_crossing():
+    """The sawtooth of the instantaneous figure of merit: 1e-4 above the 4th peak, the first
+    crossing is on the rise to the 5th, half a cycle (~1/3 s) later."""
+    osc = Oscillator(-0.08, 3.0)
+    a0 = 2.0 * DEG
+    peak_t, peak_a = exact_peaks(osc, a0, 3.0)
+    threshold = abs(peak_a[3]) * (1.0 + 1e-4)
+    ref = integrate_pitch(osc.nodes, a0, 0.0, threshold_deg=threshold / DEG, sample=False)
+    assert peak_t[3] < ref.crossing_time < peak_t[4]
+
+
+def test_both_integrators_report_the_exact_peaks_and_the_envelope_crossing():
+    """Every extremum of alpha is found (alpha-dot events on the dense output) to the solver's
+    accuracy (5 x tolerance in alpha; 1e-6 s in time, alpha' being ~0 there makes the time the
+    ill-conditioned one); the envelope crossing is the log-linear one through those peaks."""
+    from siad_sim_nodes.core.metrics import EnvelopeCrossing
+
+    osc = Oscillator(-0.08, 3.0)
+    a0 = 2.0 * DEG
+    peak_t, peak_a = exact_peaks(osc, a0, 3.0)
+    threshold_deg = 7.0
+    ref = integrate_pitch(osc.nodes, a0, 0.0, threshold_deg=threshold_deg)
+    seg = PitchSegmentIntegrator(10.0, threshold_deg)
+    a, r, found = a0, 0.0, []
+    for k in range(osc.nodes.count - 1):
+        a, r, _ = seg.advance(
+            k * DT, (k + 1) * DT, a, r, osc.terms, osc.nodes.cmq[0], osc.terms, osc.nodes.cmq[0]
+        )
+        found += seg.peaks
+    inner = ref.peak_time > 1e-9  # scipy reports the start (alpha' = 0) as an event too
+    for times, values in ((ref.peak_time[inner], ref.peak_alpha[inner]), tuple(np.array(found).T)):
+        assert len(times) == len(peak_t)
+        np.testing.assert_allclose(times, peak_t, atol=1e-4)
+        np.testing.assert_allclose(
+            values, peak_a, rtol=0, atol=SCIPY_BOUND * (ATOL + RTOL * np.abs(peak_a).max())
+        )
+    exact = EnvelopeCrossing(threshold_deg * DEG, 0.0, a0)
+    for tp, ap in zip(peak_t, peak_a):
+        exact.add_peak(tp, ap)
+    assert ref.envelope_crossing_time == pytest.approx(exact.time, abs=1e-4)
+    assert seg.envelope_crossing_time == pytest.approx(exact.time, abs=1e-4)
