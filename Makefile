@@ -7,7 +7,7 @@ RUFF := .venv/bin/ruff
 RUFF_CONFIG := --config $(PKG)/pyproject.toml
 LINT_PATHS := $(PKG) tests tools
 # The typed public surface, checked by mypy (pyproject.toml [tool.mypy]).
-MYPY_PACKAGES := siad_sim_nodes.flight_software
+MYPY_PACKAGES := siad_sim_nodes.flight_software siad_sim_nodes.core
 
 .PHONY: setup run test test-fast lint format
 

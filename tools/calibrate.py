@@ -316,7 +316,8 @@ def cycle_facts(var: dict[str, TableVariant], nominal: dict) -> tuple[dict, dict
 def table(checks: list[Check]) -> str:
     lines = ["| constraint | paper's statement | tolerance | value | holds |", "|---|---|---|---|---|"]
     for c in checks:
-        lines.append(f"| {c.name} | {c.statement} | {c.tolerance} | {c.value} | {'yes' if c.ok else 'NO'} |")
+        cells = [c.name, c.statement, c.tolerance, c.value, "yes" if c.ok else "NO"]
+        lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")
     return "\n".join(lines)
 
 

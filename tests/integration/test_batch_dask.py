@@ -129,3 +129,15 @@ def test_tasks_are_spread_over_both_workers(cluster):
         holders = {w for ws in client.who_has(futures).values() for w in ws}
     assert [k for k, _ in rows] == [k for k, _ in cases]
     assert len(holders) == 2
+
+
+def test_uq_on_the_cluster_equals_the_local_run(cluster):
+    """`siad-sim uq --scheduler`: the same cases, the same statistics as in one process."""
+    address, _ = cluster
+    args = ("uq", "--cases", "24", "--siad", "tc", "--json", "--no-progress")
+    remote = run_cli(*args, "--scheduler", address, timeout=600)
+    local = run_cli(*args, "--jobs", "1", timeout=600)
+    assert remote.returncode == 0 and local.returncode == 0, remote.stderr + local.stderr
+    a, b = json.loads(remote.stdout), json.loads(local.stdout)
+    assert a["paper_vs_ours"] == b["paper_vs_ours"] and a["siads"] == b["siads"]
+    assert a["where"] == address and b["where"] == "in-process"

@@ -5,7 +5,8 @@ Expected values: the paper's nominal results (Sec. III.B: M_alpha=10 = 2.37 isot
 the aeroshell alone "becomes dynamically unstable at Mach 2.8 and oscillation amplitude
 growth is observed") and its sweep trends (Sec. III.C, Figs. 10-13). The tolerance of
 +-0.05 on the nominal Mach numbers is the brief's; the tables are reconstructed and
-calibrated (tools/calibrate.py) to 2.340 and 2.148, so the tests hold with margin.
+calibrated (tools/calibrate.py, docs/calibration.md) to 2.350 and 2.133, so the tests hold
+with margin.
 
 M_alpha=10 = None means |alpha| stays below 10 deg down to the end of the run
 (Mach 0.8, EndConditions); in orderings such a case counts as below every number.
@@ -123,7 +124,63 @@ def test_iso_and_tc_alpha_histories_are_identical_before_deployment():
     assert np.max(np.abs(iso.alpha_deg[k + 200 : k + 300] - tc.alpha_deg[k + 200 : k + 300])) > 0.01
 
 
+def test_case_json_has_both_figures_of_merit_and_the_model_ranges(nominal):
+    """Issue 13: both figures of merit in case --json, and the ranges a run leaves with their
+    first time and maximum. The nominal SIAD runs grow into limit cycles of 65-70 deg, beyond
+    the 30 deg C_mq table and the 22.5 deg linear static model, after the 10 deg crossing."""
+    for key in ("iso", "tc"):
+        s = nominal[key]
+        assert s["mach_alpha_10_envelope"] == pytest.approx(s["mach_alpha_10"], abs=0.06)  # one half-cycle
+        assert s["static_model"] == "linear"
+        ranges = {r["name"]: r for r in s["model_ranges"]}
+        assert set(ranges) == {"cmq_table", "linear_static"} and set(s["model_range_exceeded"]) == set(ranges)
+        for r in ranges.values():
+            assert r["exceeded"] and r["first_time_s"] > s["time_alpha_10_s"]
+            assert r["max_abs_alpha_deg"] == pytest.approx(s["max_abs_alpha_deg"], abs=0.01)
+            assert r["max_abs_alpha_deg"] > r["limit_deg"] and r["first_mach"] < s["mach_alpha_10"]
+
+
+def test_case_text_warns_when_alpha_leaves_a_model_range():
+    done = run_cli("case", "--siad", "tc")
+    assert done.returncode == 0, done.stderr
+    warnings = [line for line in done.stdout.splitlines() if "WARNING" in line]
+    assert len(warnings) == 2 and "cmq_table" in warnings[0] and "linear_static" in warnings[1]
+    assert "M_alpha=10 by the envelope" in done.stdout
+
+
+def test_case_with_the_newtonian_static_model():
+    """The large-angle option changes M_alpha=10 by little (C_m departs from linear by 2 % at
+    10 deg) but the limit cycle, and it reports its own ranges."""
+    s = run_json("case", "--siad", "iso", "--static-model", "newtonian")
+    linear = run_json("case", "--siad", "iso")
+    assert s["static_model"] == "newtonian"
+    assert s["mach_alpha_10"] == pytest.approx(linear["mach_alpha_10"], abs=0.01)
+    assert {r["name"] for r in s["model_ranges"]} == {
+        "cmq_table",
+        "newtonian_static",
+        "siad_static_extrapolation",
+    }
+    assert "siad_static_extrapolation" in s["model_range_exceeded"]
+    assert s["max_abs_alpha_deg"] < 90.0  # inside the Newtonian forebody's range
+
+
 # --- validate -------------------------------------------------------------------------------
+
+
+def test_validate_tolerance_sets_the_exit_status():
+    """--tolerance DEG (default 0.01): exit 1 with one line on stderr when the error is larger;
+    the shot's error is ~9e-4 deg (test_validate_cauchy_euler_json)."""
+    shot = ["validate", "cauchy-euler", "--mass", 0.08, "--iyy", 1.0e-5, "--diameter", 0.05, "--density", 1.2]
+    shot += ["--ca", 1.6, "--cma", -0.15, "--cmq", 0.2, "--v0", 850, "--v1", 425, "--alpha0-deg", 5]
+    strict = run_cli(*shot, "--tolerance", "1e-5")
+    assert strict.returncode == 1
+    assert strict.stderr.strip().count("\n") == 0 and "exceeds --tolerance 1e-05 deg" in strict.stderr
+    assert "EXCEEDS" in strict.stdout
+    default = run_cli(*shot, "--json")
+    assert default.returncode == 0 and json.loads(default.stdout)["passed"] is True
+    assert json.loads(default.stdout)["tolerance_deg"] == 0.01
+    bad = run_cli(*shot, "--tolerance", "-1")
+    assert bad.returncode == 2 and "--tolerance" in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_validate_cauchy_euler_json():
@@ -212,6 +269,9 @@ def test_sweep_json_and_csv(sweeps, nominal):
         assert {"parameter", "value", "siad", "mach_alpha_10", "time_alpha_10_s", "mach_final"} <= set(
             p
         ) and p["parameter"] == "cmq-max"
+        # both figures of merit (issue 13), present together or absent together
+        assert {"mach_alpha_10_envelope", "time_alpha_10_envelope_s"} <= set(p)
+        assert (p["mach_alpha_10_envelope"] is None) == (p["mach_alpha_10"] is None)
     with open(sweeps["csv"], newline="") as handle:
         rows = list(csv.DictReader(handle))
     assert len(rows) == len(points)
@@ -220,6 +280,9 @@ def test_sweep_json_and_csv(sweeps, nominal):
         assert (row["mach_alpha_10"] == "") == (p["mach_alpha_10"] is None)
         if p["mach_alpha_10"] is not None:
             assert float(row["mach_alpha_10"]) == pytest.approx(p["mach_alpha_10"], rel=1e-12)
+            assert float(row["mach_alpha_10_envelope"]) == pytest.approx(
+                p["mach_alpha_10_envelope"], rel=1e-12
+            )
     # the sweep's nominal point is the case command's: sweep runs the batch engine, case the
     # reference, which agree to 0.005 in M_alpha=10 (tests/test_batch_engine.py)
     assert nominal_of(sweeps, "isotensoid") == pytest.approx(nominal["iso"]["mach_alpha_10"], abs=0.005)

@@ -16,8 +16,10 @@ test, 808 in all. Per case:
 - stepper: core.stepper.StepSimulation node by node, with run_case's deploy rule, until
   both crossings are known or the run ends.
 Both figures of merit are compared: the instantaneous |alpha| (the paper's) and the
-envelope, each within TOLERANCE of the others, or absent in all three. Measured (this
-commit, max over the 808 cases, pairwise): recorded in MEASURED below.
+envelope, each within TOLERANCE of the others, or absent in all three. Measured (largest
+pairwise difference over each sweep's 202 cases, instantaneous / envelope; 12 min for the four
+at load 8 on 2 cores): lambda 3.5e-5 / 1.0e-4, cap 7.2e-5 / 5.4e-5, Delta Mach 2.0e-5 /
+2.2e-5, Delta alpha 1.0e-5 / 1.9e-5 -- fifty times inside the tolerance.
 """
 
 from __future__ import annotations
@@ -37,7 +39,6 @@ from siad_sim_nodes.core.stepper import StepSimulation
 from siad_sim_nodes.core.trajectory import MachTrigger, TrajectoryHistory, integrate_trajectory
 
 TOLERANCE = 0.005  # Mach, the issue's
-MEASURED = {"scale": 4.2e-5, "cmq_max": None, "delta_mach": None, "delta_alpha_deg": None}
 SWEEPS = {
     "scale": np.round(np.linspace(0.0, 1.0, 101), 10),  # lambda 0:1:0.01, the issue's sweep
     "cmq_max": np.round(np.linspace(0.1, 3.1, 101), 10),

@@ -41,7 +41,7 @@ def cmd_uq(args) -> int:
     head = ["paper", "nominal", "5 %", "50 %", "95 %"]
     print(f"  {'SIAD':<13} {'figure of merit':<22} " + " ".join(f"{h:>8}" for h in head) + "  inside")
     for row in summary["paper_vs_ours"]:
-        figure = "instantaneous |alpha|" if row["figure_of_merit"] == "mach_alpha_10" else "envelope"
+        figure = "instantaneous alpha" if row["figure_of_merit"] == "mach_alpha_10" else "envelope"
         cells = [_fmt(row[k]) for k in ("nominal", "p5", "p50", "p95")]
         print(
             f"  {row['siad']:<13} {figure:<22} {row['paper']:8.2f} "

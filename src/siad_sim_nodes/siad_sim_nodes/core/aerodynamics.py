@@ -44,6 +44,7 @@ import numpy as np
 
 from ..errors import ConfigurationError
 from .atmosphere import GAMMA
+from .numbers import Floats
 from .tables import MachTable, ScalarInterpolator, data_path, load_mach_table, read_table
 
 STATIC_COLUMNS = ("cd", "cl_alpha", "cm_alpha")
@@ -108,7 +109,7 @@ def newtonian_lift_drag_slopes(
 
 
 def newtonian_forebody(
-    alpha,
+    alpha: Floats,
     cp_stagnation: float = 1.84,
     half_angle_deg: float = 70.0,
     bluntness: float = 0.5,
@@ -274,7 +275,7 @@ class StaticAeroTable:
         """[cd, cl_alpha, cm_alpha] at one Mach number."""
         return self._scalar(mach)
 
-    def arrays(self, mach):
+    def arrays(self, mach: Floats) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(cd, cl_alpha, cm_alpha) at mach; works on floats and numpy arrays."""
         return (
             np.interp(mach, self._mach, self._cd),

@@ -23,8 +23,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ConfigurationError
 from .tables import read_table
@@ -44,6 +46,12 @@ class AtmosphereSample:
     pressure: float  # Pa
     density: float  # kg/m^3
     speed_of_sound: float  # m/s
+
+
+class Atmosphere(Protocol):
+    """Anything that gives the atmospheric state at an altitude (m)."""
+
+    def __call__(self, altitude: float) -> AtmosphereSample: ...
 
 
 def speed_of_sound(temperature: float) -> float:
@@ -97,10 +105,10 @@ class TabulatedAtmosphere:
 
     def __init__(
         self,
-        altitude,
-        temperature,
-        pressure,
-        density,
+        altitude: ArrayLike,
+        temperature: ArrayLike,
+        pressure: ArrayLike,
+        density: ArrayLike,
         density_scale: float = 1.0,
         source: str = "user table",
         extrapolation_margin: float = 0.0,
@@ -174,7 +182,7 @@ class ConstantAtmosphere:
         return self._sample
 
 
-def make_atmosphere(model: str = "glenn", density_scale: float = 1.0, table: str | None = None):
+def make_atmosphere(model: str = "glenn", density_scale: float = 1.0, table: str | None = None) -> Atmosphere:
     """Build an atmosphere by name: "glenn" (default) or "tabulated" (needs `table`, a CSV path)."""
     if model == "glenn":
         return GlennMarsAtmosphere(density_scale)

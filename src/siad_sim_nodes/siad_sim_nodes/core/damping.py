@@ -31,11 +31,13 @@ from __future__ import annotations
 import bisect
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ConfigurationError
+from .numbers import Floats
 from .reconstruction import CMQ_ALPHA_GRID_DEG, CMQ_MACH_GRID, TableVariant
 from .tables import GridTable, data_path, load_grid_table
 
@@ -57,7 +59,7 @@ class DampingParameterization:
     delta_mach: float = 0.0
     delta_alpha_deg: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         checks = {
             "cmq_max": (self.cmq_max is None or (math.isfinite(self.cmq_max)), "a finite number"),
             "scale": (math.isfinite(self.scale) and 0.0 <= self.scale <= 10.0, "a number in [0, 10]"),
@@ -124,7 +126,7 @@ class PitchDampingModel:
             )
         )
 
-    def aeroshell_slices(self, mach) -> np.ndarray:
+    def aeroshell_slices(self, mach: Floats) -> np.ndarray:
         """C_mq of the aeroshell on the alpha grid, one row per Mach number (1)."""
         m = self._mach
         mach = np.clip(np.atleast_1d(np.asarray(mach, dtype=float)), m[0], m[-1])
@@ -132,7 +134,7 @@ class PitchDampingModel:
         w = ((mach - m[i]) / (m[i + 1] - m[i]))[:, None]
         return (1.0 - w) * self._values[i] + w * self._values[i + 1]
 
-    def siad_slices(self, mach, parameters: DampingParameterization) -> np.ndarray:
+    def siad_slices(self, mach: Floats, parameters: DampingParameterization) -> np.ndarray:
         """C_mq of the SIAD-augmented vehicle on the alpha grid, one row per Mach number (1)."""
         values = self.aeroshell_slices(np.asarray(mach, dtype=float) + parameters.delta_mach)
         return self._parameterize(values, parameters)
@@ -182,7 +184,7 @@ def _variant_model(variant: TableVariant) -> PitchDampingModel:
     return PitchDampingModel(table)
 
 
-def interpolate_slice(values, alpha_index: float) -> float:
+def interpolate_slice(values: Sequence[float] | np.ndarray, alpha_index: float) -> float:
     """Linear interpolation of values[] at fractional index alpha_index >= 0 (end value held)."""
     last = len(values) - 1
     if alpha_index >= last:

@@ -24,15 +24,17 @@ import math
 
 import numpy as np
 
+from .numbers import Floats
 
-def value_at(time: float | None, times, values) -> float | None:
+
+def value_at(time: float | None, times: Floats, values: Floats) -> float | None:
     """Linear interpolation of a node history at time (None passes through)."""
     if time is None:
         return None
     return float(np.interp(time, times, values))
 
 
-def first_crossing_time(times, alpha, threshold: float) -> float | None:
+def first_crossing_time(times: Floats, alpha: Floats, threshold: float) -> float | None:
     """First time |alpha| reaches threshold, interpolated linearly between samples (s).
 
     For recorded histories. A crossing between two samples whose |alpha| both
@@ -51,7 +53,7 @@ def first_crossing_time(times, alpha, threshold: float) -> float | None:
     return float(times[i - 1] + (threshold - a0) / (a1 - a0) * (times[i] - times[i - 1]))
 
 
-def running_peak(alpha) -> np.ndarray:
+def running_peak(alpha: Floats) -> np.ndarray:
     """max |alpha| so far, at every sample (rad)."""
     return np.maximum.accumulate(np.abs(np.asarray(alpha, dtype=float)))
 
@@ -90,7 +92,7 @@ class EnvelopeCrossing:
         return self.time
 
 
-def peaks_from_samples(times, alpha, alpha_dot) -> tuple[np.ndarray, np.ndarray]:
+def peaks_from_samples(times: Floats, alpha: Floats, alpha_dot: Floats) -> tuple[np.ndarray, np.ndarray]:
     """Extrema of alpha in a sampled history: (times s, alpha values).
 
     Between two samples where alpha_dot changes sign, the extremum of the cubic Hermite
@@ -134,7 +136,9 @@ def _derivative_root(c3: float, c2: float, c1: float, d0: float) -> float:
     return hi
 
 
-def envelope_crossing_time(times, alpha, alpha_dot, threshold: float, amplitude0: float | None = None):
+def envelope_crossing_time(
+    times: Floats, alpha: Floats, alpha_dot: Floats, threshold: float, amplitude0: float | None = None
+) -> float | None:
     """First time (s) the envelope of a sampled history reaches threshold, or None.
 
     amplitude0: the harmonic amplitude at times[0] (default |alpha[0]|, exact when

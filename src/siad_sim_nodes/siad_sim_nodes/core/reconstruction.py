@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigurationError
+from .numbers import Floats
 
 MACH_GRID = np.round(np.arange(0.5, 6.5001, 0.1), 10)
 """Mach grid of the static tables, 1."""
@@ -96,7 +97,7 @@ CMQ: dict = {
 }
 
 
-def cmq_surface(mach_grid, alpha_grid, p: dict | None = None) -> np.ndarray:
+def cmq_surface(mach_grid: Floats, alpha_grid: Floats, p: dict | None = None) -> np.ndarray:
     """C_mq (1) on (Mach, |alpha| deg): stable above the onset, core + shoulder + stable band
     below (formula above); shape (mach_grid.size, alpha_grid.size)."""
     p = CMQ if p is None else p

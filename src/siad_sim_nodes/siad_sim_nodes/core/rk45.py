@@ -37,7 +37,7 @@ A51, A52, A53, A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
 A61, A62, A63, A64, A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
 B1, B3, B4, B5, B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
 E1, E3, E4, E5, E6, E7 = (-71 / 57600, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40)
-P = [
+P: list[list[float]] = [
     [1, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
     [0, 0, 0, 0],
     [0, 131558114200 / 32700410799, -68118460800 / 10900136933, 87487479700 / 32700410799],
@@ -68,7 +68,15 @@ class DormandPrince2:
         self.h: float | None = None
         self.evaluations = 0
 
-    def _initial_step(self, f, t, y0, y1, f0, f1, direction=1.0):
+    def _initial_step(
+        self,
+        f: Callable[[float, float, float], tuple[float, float]],
+        t: float,
+        y0: float,
+        y1: float,
+        f0: float,
+        f1: float,
+    ) -> float:
         # scipy's select_initial_step (Hairer, Norsett & Wanner, II.4) for order 4 error.
         s0 = self.atol + abs(y0) * self.rtol
         s1 = self.atol + abs(y1) * self.rtol
@@ -160,7 +168,18 @@ class DormandPrince2:
         return y0, y1, found
 
     @staticmethod
-    def _inspect_step(t, h, y0, y1, n0, n1, ks, limit, peaks, found) -> None:
+    def _inspect_step(
+        t: float,
+        h: float,
+        y0: float,
+        y1: float,
+        n0: float,
+        n1: float,
+        ks: Sequence[tuple[float, float]],
+        limit: float | None,
+        peaks: list[tuple[float, float]] | None,
+        found: list[float],
+    ) -> None:
         """Peaks of y0 and the crossing of |y0| = limit inside the accepted step [t, t + h]."""
         interpolant = DenseOutput(h, y0, y1, ks)
         x_peak = None

@@ -44,6 +44,7 @@ end_s = None means to the end of the run):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -61,7 +62,7 @@ _BLOCK = 512  # normal draws fetched from the Generator at a time (pairs per tic
 _TOL = 1e-9
 
 
-def _finite(value) -> bool:
+def _finite(value: object) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
@@ -187,7 +188,7 @@ class SensorConfig:
     dt: float = 0.01  # s, lockstep step
     seed: int = 0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "faults", tuple(self.faults))
         if not _finite(self.dt) or not 1e-4 <= self.dt <= 1.0:
             raise ConfigurationError(f"dt={self.dt!r}: accepted is a step in [1e-4, 1] s")
@@ -296,7 +297,15 @@ class SensedAirData:
 class _Channel:
     """Runtime state of one channel (see the module docstring for the model)."""
 
-    def __init__(self, name: str, config: ChannelConfig, faults, dt: float, seed: int, index: int):
+    def __init__(
+        self,
+        name: str,
+        config: ChannelConfig,
+        faults: Sequence[FaultWindow],
+        dt: float,
+        seed: int,
+        index: int,
+    ):
         self.name = name
         self.config = config
         self.period, self.latency = config.validate(f"sensors.{name}", dt)
@@ -396,9 +405,9 @@ class AirDataSensor:
         return SensedAirData(
             step,
             time,
-            mach if mach_ok else math.nan,
+            mach if mach is not None and mach_ok else math.nan,
             mach_ok,
-            alpha * DEG if alpha_ok else math.nan,
+            alpha * DEG if alpha is not None and alpha_ok else math.nan,
             alpha_ok,
             sample_time,
         )

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import ConfigurationError
 from .aerodynamics import StaticShape
-from .atmosphere import make_atmosphere
+from .atmosphere import Atmosphere, make_atmosphere
 from .damping import DampingParameterization
 from .metrics import running_peak, value_at
 from .pitch import DEG, PitchNodes, PitchSolution, harmonic_envelope, integrate_pitch, pitch_terms
@@ -59,7 +59,7 @@ class CaseConfig:
     mass_reading: str = MASS_READINGS[0]  # does the aeroshell's 3500 kg include the stowed SIAD
     static_model: str = "linear"  # "linear" (the paper's Eq. 4) or "newtonian" (large alpha)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         siad = resolve_siad(self.siad)
         object.__setattr__(self, "siad", siad.name if siad else None)
         if self.mass_reading not in MASS_READINGS:
@@ -166,7 +166,7 @@ def build_vehicle(config: CaseConfig) -> Vehicle:
     )
 
 
-def initial_trajectory_state(config: CaseConfig, atmosphere) -> TrajectoryState:
+def initial_trajectory_state(config: CaseConfig, atmosphere: Atmosphere) -> TrajectoryState:
     init = config.initial
     sound = atmosphere(init.altitude).speed_of_sound
     return TrajectoryState(0.0, init.mach * sound, math.radians(init.flight_path_angle_deg), init.altitude)

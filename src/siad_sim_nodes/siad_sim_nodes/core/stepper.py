@@ -34,9 +34,9 @@ from ..errors import IntegrationError
 from .aerodynamics import StaticShape
 from .atmosphere import make_atmosphere
 from .metrics import value_at
-from .pitch import DEG, PitchSegmentIntegrator, harmonic_envelope, pitch_terms
+from .pitch import DEG, PitchSegmentIntegrator, PitchTerms, harmonic_envelope, pitch_terms
 from .simulation import CaseConfig, build_vehicle, initial_trajectory_state
-from .trajectory import TrajectoryState, euler_step, flight_condition
+from .trajectory import FlightCondition, TrajectoryState, euler_step, flight_condition
 from .validity import ModelRange, RangeMonitor, model_ranges
 from .vehicle import CONFIG_AEROSHELL, AeroState, inflation_fraction
 
@@ -184,7 +184,9 @@ class StepSimulation:
         self.end_reason = self.config.end.reason(self._state, self._air.mach)
         return self.truth
 
-    def _advance_pitch(self, old_state, old_air, old_terms, old_aero) -> None:  # type: ignore[no-untyped-def]
+    def _advance_pitch(
+        self, old_state: TrajectoryState, old_air: FlightCondition, old_terms: PitchTerms, old_aero: AeroState
+    ) -> None:
         alpha, alpha_dot, crossing = self._pitch.advance(
             old_state.time,
             self._state.time,

@@ -22,6 +22,7 @@ from __future__ import annotations
 import bisect
 import csv
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -55,7 +56,9 @@ def data_path(name: str) -> Path:
     return Path(str(resources.files(DATA_PACKAGE).joinpath(name)))
 
 
-def read_table(path: str | Path, required_columns=(), require_provenance: bool = False) -> Table:
+def read_table(
+    path: str | Path, required_columns: Sequence[str] = (), require_provenance: bool = False
+) -> Table:
     """Read a commented CSV table; check columns, finiteness and (optionally) provenance."""
     path = Path(path)
     if not path.is_file():
@@ -99,7 +102,7 @@ def read_table(path: str | Path, required_columns=(), require_provenance: bool =
     return Table(str(path), columns, metadata)
 
 
-def check_provenance(path, header, metadata) -> None:
+def check_provenance(path: str | Path, header: Sequence[str], metadata: dict[str, str]) -> None:
     """Raise TableError unless every column has source and units, and extrapolation is stated."""
     problems = [f"source.{c}" for c in header if not metadata.get(f"source.{c}")]
     problems += [f"units.{c}" for c in header if f"units.{c}" not in metadata]
@@ -111,7 +114,7 @@ def check_provenance(path, header, metadata) -> None:
         raise TableError(f"table {path}: header lacks {', '.join(problems)}")
 
 
-def require_increasing(path, name: str, axis: np.ndarray) -> None:
+def require_increasing(path: str | Path, name: str, axis: np.ndarray) -> None:
     if axis.size < 2 or not np.all(np.diff(axis) > 0):
         raise TableError(f"table {path}: axis {name} must be strictly increasing")
 
@@ -181,7 +184,7 @@ class ScalarInterpolator:
     np.interp, which gives the same values.
     """
 
-    def __init__(self, x, columns):
+    def __init__(self, x: Sequence[float] | np.ndarray, columns: Sequence[Sequence[float] | np.ndarray]):
         self._x = [float(v) for v in x]
         self._cols = [[float(v) for v in c] for c in columns]
         self._last = len(self._x) - 1

@@ -13,11 +13,13 @@ it. Explicit Euler is the paper's scheme; the step is configurable (default
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import ConfigurationError, IntegrationError
+from .atmosphere import Atmosphere
 from .planet import MARS, Planet
 from .vehicle import AeroArrays, Vehicle, inflation_fraction
 
@@ -48,7 +50,7 @@ class EndConditions:
     min_altitude: float = 0.0  # m (ground)
     max_time: float = 600.0  # s
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (math.isfinite(self.mach_floor) and 0.0 <= self.mach_floor < 6.0):
             raise ConfigurationError(f"mach_floor={self.mach_floor!r}: accepted is a number in [0, 6)")
         if not (math.isfinite(self.max_time) and self.max_time > 0.0):
@@ -66,7 +68,7 @@ class EndConditions:
         return None
 
 
-def flight_condition(state: TrajectoryState, atmosphere) -> FlightCondition:
+def flight_condition(state: TrajectoryState, atmosphere: Atmosphere) -> FlightCondition:
     air = atmosphere(state.altitude)
     v = state.velocity
     return FlightCondition(v / air.speed_of_sound, air.density, air.speed_of_sound, 0.5 * air.density * v * v)
@@ -158,11 +160,11 @@ class MachTrigger:
 
 def integrate_trajectory(
     vehicle: Vehicle,
-    atmosphere,
+    atmosphere: Atmosphere,
     initial: TrajectoryState,
     dt: float = 0.01,
     end: EndConditions | None = None,
-    deploy_trigger=None,
+    deploy_trigger: Callable[[int, float, float], bool] | None = None,
     body: Planet = MARS,
 ) -> TrajectoryHistory:
     """Euler-integrate Eqs. (1)-(3) from `initial` until an end condition.

@@ -35,6 +35,7 @@ from ..errors import ConfigurationError
 from .aerodynamics import StaticAeroTable
 from .atmosphere import ConstantAtmosphere
 from .damping import PitchDampingModel
+from .numbers import Floats
 from .pitch import DEG, PitchNodes, integrate_pitch, pitch_terms
 from .planet import FLAT_NO_GRAVITY
 from .trajectory import EndConditions, TrajectoryState, integrate_trajectory
@@ -56,7 +57,7 @@ class BallisticRangeProblem:
     v1: float  # final speed, m/s
     alpha0_deg: float  # deg
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         positive = {
             "mass": self.mass,
             "iyy": self.iyy,
@@ -124,7 +125,7 @@ class BallisticRangeProblem:
         """Oscillation cycles between v0 and v1."""
         return self.nu * math.log(self.analytic_time(self.v1) / self.analytic_time(self.v0)) / (2 * math.pi)
 
-    def analytic_alpha(self, t) -> np.ndarray:
+    def analytic_alpha(self, t: Floats) -> np.ndarray:
         """alpha (rad) at analytic time t (s), Eq. (12) with the initial conditions above."""
         t0 = self.analytic_time(self.v0)
         amplitude = math.radians(self.alpha0_deg) / t0**self.mu

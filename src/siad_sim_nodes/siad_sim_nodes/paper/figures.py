@@ -35,6 +35,8 @@ import numpy as np
 from ..batch.cases import PARAMETERS
 from ..core import CaseConfig, DampingParameterization, run_case
 from ..core.damping import PitchDampingModel
+from ..core.pitch import pitch_terms
+from ..core.simulation import build_vehicle
 from ..core.validation import BallisticRangeProblem, solve_numerically
 from .sweeps import FIGURE_VALUES, run_sweep
 
@@ -114,10 +116,21 @@ class History:
     mach_alpha_10: float | None
     time_alpha_10: float | None
     deploy_time: float | None
+    mach_alpha_10_envelope: float | None = None
+    cycles_from_2_8: float | None = None  # integral of omega_n dt / 2 pi, Mach 2.8 to the crossing
+    max_abs_alpha_deg: float = 0.0
+    model_ranges: list | None = None  # CaseResult.model_range_report()
 
 
 def _case(siad):
     result = run_case(CaseConfig(siad=siad))
+    tr = result.trajectory
+    omega = np.sqrt(np.maximum(pitch_terms(tr.density, tr.velocity, tr.aero).stiffness, 0.0))
+    cycles = None
+    if result.time_alpha_limit is not None:
+        i28 = int(np.argmax(tr.mach <= 2.8))
+        j = int(np.searchsorted(tr.time, result.time_alpha_limit))
+        cycles = float(np.trapezoid(omega[i28:j], tr.time[i28:j]) / (2 * math.pi))
     return History(
         siad,
         result.time,
@@ -127,6 +140,10 @@ def _case(siad):
         result.mach_alpha_limit,
         result.time_alpha_limit,
         result.trajectory.deploy_time,
+        result.mach_alpha_limit_envelope,
+        cycles,
+        float(np.max(np.abs(result.alpha_deg))),
+        result.model_range_report(),
     )
 
 
@@ -520,10 +537,33 @@ def results_rows(histories, sweeps, validations):
                 f"{PAPER_NOMINAL[siad]:.2f}",
                 _fmt(ours),
                 "yes" if ok else "no",
-                "calibration target; accepted within +-0.05",
+                "calibration target; accepted within +-0.05; by the oscillation envelope "
+                f"{_fmt(histories[siad].mach_alpha_10_envelope)} (the instantaneous value jumps by "
+                "half a cycle, docs/calibration.md). " + _beyond(histories[siad]),
             )
         )
     iso, tc = histories["isotensoid"], histories["tension_cone"]
+    ratio = _frequency_ratio()
+    rows.append(
+        (
+            "isotensoid / tension-cone pitch frequency, Mach 5, inflated",
+            "'slightly higher' for the isotensoid",
+            f"{ratio:.3f}",
+            "yes" if 1.0 < ratio <= 1.3 else "no",
+            "accepted (1, 1.30]; sqrt of the stiffness ratio of Eq. 6b",
+        )
+    )
+    if iso.cycles_from_2_8 is not None and tc.cycles_from_2_8 is not None:
+        spread = abs(iso.cycles_from_2_8 / tc.cycles_from_2_8 - 1.0)
+        rows.append(
+            (
+                "cycles from Mach 2.8 to 10 deg",
+                "'a similar number of cycles'",
+                f"isotensoid {iso.cycles_from_2_8:.2f}, tension cone {tc.cycles_from_2_8:.2f}",
+                "yes" if spread <= 0.15 else "no",
+                "accepted within 15 %; integral of omega_n dt / 2 pi",
+            )
+        )
     k = int(round(iso.deploy_time / (iso.time[1] - iso.time[0])))
     diff = float(np.max(np.abs(iso.alpha_deg[: k + 1] - tc.alpha_deg[: k + 1])))
     rows.append(
@@ -667,6 +707,26 @@ def results_rows(histories, sweeps, validations):
             )
         )
     return rows
+
+
+def _beyond(history) -> str:
+    """The largest |alpha| of a run and the model ranges it left (after the crossing)."""
+    left = [r for r in history.model_ranges or [] if r["exceeded"]]
+    text = f"Largest |alpha| {history.max_abs_alpha_deg:.1f} deg"
+    if left:
+        text += ", outside the model: " + ", ".join(
+            f"{r['name']} ({r['limit_deg']:g} deg) from Mach {r['first_mach']:.2f}" for r in left
+        )
+    return text
+
+
+def _frequency_ratio() -> float:
+    """omega_iso / omega_tc of the inflated SIADs at Mach 5 (same flight condition)."""
+    stiffness = {}
+    for siad in SIADS:
+        aero = build_vehicle(CaseConfig(siad=siad)).aero_state(5.0, 1.0)
+        stiffness[siad] = -aero.reference_area * aero.reference_diameter * aero.cm_alpha / aero.iyy
+    return math.sqrt(stiffness["isotensoid"] / stiffness["tension_cone"])
 
 
 def write_results(out: Path, rows) -> list[Path]:

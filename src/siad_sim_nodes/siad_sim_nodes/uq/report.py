@@ -26,7 +26,7 @@ from .spec import INPUTS
 
 PAPER = {"isotensoid": 2.37, "tension_cone": 2.15}
 LABEL = {"isotensoid": "isotensoid", "tension_cone": "tension cone"}
-FIGURE_LABEL = {"mach_alpha_10": "instantaneous |alpha|", "mach_alpha_10_envelope": "envelope"}
+FIGURE_LABEL = {"mach_alpha_10": "instantaneous alpha", "mach_alpha_10_envelope": "envelope"}
 
 
 def summarize(run: UqRun) -> dict[str, Any]:
