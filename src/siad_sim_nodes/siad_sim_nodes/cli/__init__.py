@@ -13,10 +13,10 @@ import sys
 import time
 
 from ..errors import ConfigurationError, IntegrationError, SiadSimError
-from . import batch, campaign, case, fsw, recording, run, visualization
+from . import batch, campaign, case, fsw, recording, run, uq, visualization
 from .args import OneLineParser
 
-COMMAND_MODULES = (case, run, batch, recording, visualization, campaign, fsw)
+COMMAND_MODULES = (case, run, batch, recording, visualization, campaign, fsw, uq)
 
 
 def build_parser() -> OneLineParser:

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from .trajectory import EndConditions
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> object:
     if name not in _EXPORTS:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     import importlib
