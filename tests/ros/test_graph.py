@@ -61,29 +61,48 @@ def pids_alive(pids):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("siad", ["isotensoid", "tension_cone"])
-def test_graph_agrees_with_core(tmp_path, siad):
-    """M_alpha=10 within 0.02 and alpha within 0.1 deg RMS up to the crossing (issue 3).
+@pytest.mark.parametrize(
+    "siad, static_model",
+    [("isotensoid", "linear"), ("tension_cone", "linear"), ("isotensoid", "newtonian")],
+)
+def test_graph_agrees_with_core(tmp_path, siad, static_model):
+    """Both figures of merit within 0.02 in Mach, alpha within 0.1 deg RMS up to the crossing,
+    and the same model ranges left at the same Mach (issues 3 and 13).
 
     The oracle scenario configures the graph exactly as `siad-sim case` (ideal sensors,
-    deploy at the first step with Mach <= 5, parachute only at Mach 1.1). Measured: the two
-    agree to 1.1e-6 / 1.5e-6 in Mach and 3.2e-5 / 8.7e-5 deg RMS in alpha (iso / tc; solver
-    tolerance, rtol 1e-6), far inside the issue's tolerances.
+    deploy at the first step with Mach <= 5, parachute only at Mach 1.1). The tolerances are
+    the issue's; the two integrate the same equations with the same RK45 (rtol 1e-6), so they
+    agree far inside them (measured on the linear model: 1.1e-6 / 1.5e-6 in Mach and 3.2e-5 /
+    8.7e-5 deg RMS in alpha, iso / tc). Ranges: those the core left before the graph's
+    attitude history ended (the parachute command at Mach 1.1; the core flies on to 0.8).
     """
     from siad_sim_nodes.core import CaseConfig, run_case
     from siad_sim_nodes.graph.summary import pitch_history
 
-    result, summary, out = graph_run(tmp_path, SCENARIOS / f"oracle_{siad}.yaml")
+    extra = ("--set", f"model.static_model={static_model}")
+    result, summary, out = graph_run(tmp_path, SCENARIOS / f"oracle_{siad}.yaml", *extra)
     assert result.returncode == 0, result.stderr
-    core = run_case(CaseConfig(siad=siad))
-    assert summary["mach_alpha_10"] is not None
-    assert abs(summary["mach_alpha_10"] - core.mach_alpha_limit) < 0.02
+    core = run_case(CaseConfig(siad=siad, static_model=static_model)).summary()
+    for key in ("mach_alpha_10", "mach_alpha_10_envelope"):
+        assert summary[key] is not None, key
+        assert abs(summary[key] - core[key]) < 0.02, key
     times, alpha = pitch_history(out / "bag")
-    upto = times <= core.time_alpha_limit
-    reference = np.interp(times[upto], core.time, core.alpha_deg)
-    rms = math.sqrt(np.mean((np.degrees(alpha[upto]) - reference) ** 2))
+    upto = times <= core["time_alpha_10_s"]
+    reference = run_case(CaseConfig(siad=siad, static_model=static_model))
+    expected = np.interp(times[upto], reference.time, reference.alpha_deg)
+    rms = math.sqrt(np.mean((np.degrees(alpha[upto]) - expected) ** 2))
     assert rms < 0.1
     assert summary["recording_complete"]
+    ends = summary["attitude_model"]["ends_s"]
+    core_left = {r["name"]: r for r in core["model_ranges"] if r["exceeded"] and r["first_time_s"] <= ends}
+    graph_left = {r["name"]: r for r in summary["model_ranges"] if r["exceeded"]}
+    assert set(graph_left) == set(core_left) and summary["model_range_exceeded"] == sorted(
+        graph_left, key=lambda name: graph_left[name]["first_time_s"]
+    )
+    for name, r in graph_left.items():
+        assert abs(r["first_mach"] - core_left[name]["first_mach"]) < 0.02, name
+    events = [e for e in summary["events"] if e["event"] == "MODEL_RANGE_EXCEEDED"]
+    assert [e["detail"].split(":")[0] for e in events] == summary["model_range_exceeded"]
 
 
 def test_separate_processes_and_identical_modes(tmp_path):

@@ -75,6 +75,7 @@ siad_attitude:
     initial_alpha_dot_deg: 0.0
     rate_hz: 100.0
     alpha_limit_deg: 10.0
+    static_model: linear
     rtol: 1.0e-06
     atol: 1.0e-12
     expected_subscribers:

@@ -408,6 +408,7 @@ def build_spec(values: dict, fsw: FswSpec, name: str, index: int) -> RunSpec:
         atmosphere_table=table,
         density_scale=v["atmosphere.density_scale"],
         alpha_limit_deg=v["model.alpha_limit_deg"],
+        static_model=v["model.static_model"],
     )
     channels = {ch: ChannelConfig(**{k: v[f"sensors.{ch}.{k}"] for k in CHANNEL_KEYS}) for ch in CHANNELS}
     faults = tuple(

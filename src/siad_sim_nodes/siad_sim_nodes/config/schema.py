@@ -378,6 +378,9 @@ PARAMS: tuple[Param, ...] = (
     Param("model.alpha_limit_deg", "float", 10.0, "deg", "the |alpha| limit of the figure of "
           "merit (Phoenix parachute limit, paper)", low=0.1, high=89.0,
           ros=((ATTITUDE, "alpha_limit_deg"),)),
+    Param("model.static_model", "choice", "linear", "", "static moment and lift in alpha: "
+          "linear (the paper's Eq. 4) or newtonian (modified-Newtonian shape, large alpha)",
+          choices=("linear", "newtonian"), ros=((ATTITUDE, "static_model"),)),
     Param("model.pitch_rtol", "float", 1e-6, "1", "RK45 relative tolerance of the pitch equation",
           low=1e-12, high=1e-2, ros=((ATTITUDE, "rtol"),)),
     Param("model.pitch_atol", "float", 1e-12, "rad", "RK45 absolute tolerance of the pitch "

@@ -728,6 +728,9 @@ class Run:
             VehicleEvent.PARACHUTE_DEPLOYED: "parachute deployed",
             VehicleEvent.RUN_END: "run end",
             VehicleEvent.ALPHA_LIMIT_EXCEEDED: "|alpha| limit exceeded",
+            VehicleEvent.MODEL_RANGE_EXCEEDED: "model range left",
+            VehicleEvent.OUTSIDE_MODEL: "outside the pitch model",
+            VehicleEvent.ENVELOPE_LIMIT_EXCEEDED: "alpha envelope limit exceeded",
         }
         sys.stderr.write(
             f"  t = {msg.sim_time:7.2f} s  Mach {msg.true_mach:5.3f}  "

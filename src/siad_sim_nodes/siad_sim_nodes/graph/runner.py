@@ -64,9 +64,20 @@ def run_campaign_case(spec, keep_dir: str | None = None, settings: dict | None =
             end_reason, end_step, end_time = "parachute", int(chute[0]["step"]), float(chute[0]["sim_time"])
         else:
             end_reason, end_step, end_time = end["detail"], end["step"], end["sim_time_s"]
-        m10 = summary["mach_alpha_10"]
-        if m10 is not None and summary["time_alpha_10_s"] > end_time + 1e-12:
-            m10 = None
+
+        def by_end(mach_key: str, time_key: str):
+            """The figure of merit if it was reached by the end time (the in-process rule)."""
+            return (
+                summary[mach_key]
+                if summary[time_key] is not None and summary[time_key] <= end_time + 1e-12
+                else None
+            )
+
+        left = [
+            r
+            for r in summary["model_ranges"] or []
+            if r["exceeded"] and r["first_time_s"] <= end_time + 1e-12
+        ]
         return observation_from_records(
             stats["commands"],
             stats["history"],
@@ -75,7 +86,11 @@ def run_campaign_case(spec, keep_dir: str | None = None, settings: dict | None =
             end_reason,
             end_step,
             end_time,
-            m10,
+            by_end("mach_alpha_10", "time_alpha_10_s"),
+            mach_alpha_10_envelope=by_end("mach_alpha_10_envelope", "time_alpha_10_envelope_s"),
+            max_abs_alpha_deg=summary["attitude_model"]["max_abs_alpha_deg"],
+            model_range_exceeded=" ".join(r["name"] for r in left),
+            model_range_first_time_s=min((r["first_time_s"] for r in left), default=None),
         )
     finally:
         if not keep_dir:

@@ -18,6 +18,7 @@ EVENT_NAMES = {
     5: "ALPHA_LIMIT_EXCEEDED",
     6: "MODEL_RANGE_EXCEEDED",
     7: "OUTSIDE_MODEL",
+    8: "ENVELOPE_LIMIT_EXCEEDED",
 }
 COMMAND_NAMES = {1: "SIAD_DEPLOY", 2: "PARACHUTE_DEPLOY"}
 _PITCH = layouts.PITCH_STATE.reader("stamp.sec", "stamp.nanosec", "alpha")
@@ -68,10 +69,9 @@ def build_summary(
             return None
         return float(np.degrees(np.interp(t, alpha_t, alpha_v)))
 
-    events, mach_alpha_10, time_alpha_10 = [], None, None
+    events, first = [], {}  # first: {event code: (true Mach, sim time)}
     for e in sorted(run.events, key=lambda e: (e.sim_time, e.event)):
-        if e.event == 5 and mach_alpha_10 is None:
-            mach_alpha_10, time_alpha_10 = float(e.true_mach), float(e.sim_time)
+        first.setdefault(int(e.event), (float(e.true_mach), float(e.sim_time)))
         events.append(
             {
                 "event": EVENT_NAMES.get(e.event, str(e.event)),
@@ -94,9 +94,15 @@ def build_summary(
         "status": status,
         "fault": fault,
         "siad": run.spec.case.siad or "none",
-        "mach_alpha_10": mach_alpha_10,
-        "time_alpha_10_s": time_alpha_10,
-        "attitude_model": attitude_model(events, alpha_t, alpha_v),
+        "mach_alpha_10": first.get(5, (None, None))[0],
+        "time_alpha_10_s": first.get(5, (None, None))[1],
+        "mach_alpha_10_envelope": first.get(8, (None, None))[0],
+        "time_alpha_10_envelope_s": first.get(8, (None, None))[1],
+        "attitude_model": attitude_model(events, alpha_t, alpha_v, stats.get("attitude", {})),
+        "model_ranges": stats.get("attitude", {}).get("model_ranges"),
+        "model_range_exceeded": [
+            e["detail"].split(":")[0] for e in events if e["event"] == "MODEL_RANGE_EXCEEDED"
+        ],
         "events": events,
         "sim_time_s": sim_time,
         "steps": last_step + 1,
@@ -169,12 +175,13 @@ def fsw_summary(run, stats: dict) -> dict:
     }
 
 
-def attitude_model(events: list, times, alphas) -> dict:
+def attitude_model(events: list, times, alphas, attitude_stats: dict) -> dict:
     """Where the pitch model applies: the attitude history ends at the parachute command (its
-    OUTSIDE_MODEL event); the largest |alpha| it computed, deg."""
+    OUTSIDE_MODEL event); the largest |alpha| it computed, deg (the attitude node's, peaks
+    between steps included; else that of the recorded samples)."""
     end = next((e for e in events if e["event"] == "OUTSIDE_MODEL"), None)
-    finite = None
-    if times is not None and len(times):
+    finite = attitude_stats.get("max_abs_alpha_deg")
+    if finite is None and times is not None and len(times):
         values = np.abs(np.asarray(alphas, dtype=float))
         values = values[np.isfinite(values)]
         finite = float(np.degrees(values.max())) if values.size else None
