@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import os
+import socket
 
 from ..errors import UsageError
 
@@ -79,16 +80,31 @@ def connect(address: str, timeout: float | None = None):
         import distributed
     except ImportError:  # pragma: no cover - pinned in tools/requirements.lock
         raise UsageError("--scheduler needs dask.distributed, which is not installed") from None
+
+    def refuse(why: str) -> UsageError:
+        return UsageError(
+            f"--scheduler {address}: {why}; accepted is the address of a running "
+            "dask.distributed scheduler, e.g. tcp://HOST:8786"
+        )
+
+    # Check the address and that something listens before building a Client: a Client whose
+    # connection failed still closes itself in __del__, and that prints a traceback at exit.
+    try:
+        scheme, location = distributed.comm.parse_address(address)
+        host_port = distributed.comm.parse_host_port(location) if scheme in ("tcp", "tls") else None
+    except (ValueError, TypeError) as exc:
+        raise refuse(f"not a scheduler address ({str(exc).splitlines()[0]})") from None
+    try:
+        if host_port is not None:
+            socket.create_connection(host_port, timeout=timeout).close()
+    except OSError as exc:
+        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise refuse(f"cannot connect within {timeout:g} s ({message})") from None
     try:
         return distributed.Client(address, timeout=f"{timeout}s", set_as_default=False)
     except (OSError, ValueError, TypeError) as exc:
         message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise UsageError(
-            f"--scheduler {address}: cannot connect within {timeout:g} s ({message}); "
-            "accepted is the "
-            "address of a running dask.distributed scheduler, e.g. "
-            "tcp://HOST:8786"
-        ) from None
+        raise refuse(f"cannot connect within {timeout:g} s ({message})") from None
 
 
 def cluster_workers(client) -> int:

@@ -56,7 +56,8 @@ def value_grid(text: str) -> list[float]:
             raise argparse.ArgumentTypeError(
                 f"{item!r}: STEP must be > 0; accepted is START:STOP:STEP with STEP > 0"
             )
-        count = math.floor((stop - start) / step + 1e-9) + 1
+        span = (stop - start) / step  # may overflow to inf: then far too many values
+        count = math.floor(span + 1e-9) + 1 if math.isfinite(span) and span < 2e6 else 2_000_001
         if count > 1_000_000:
             raise argparse.ArgumentTypeError(f"{item!r}: {count} values; accepted is at most 10^6")
         values.extend(round(start + i * step, 12) for i in range(max(count, 0)))
@@ -260,7 +261,13 @@ def add_commands(sub) -> None:
     bsub = bench.add_subparsers(dest="bench", metavar="WHAT", parser_class=OneLineParser)
     bsub.required = True
     graph = bsub.add_parser("graph", help="real-time factor of the nominal run in both process modes")
-    graph.add_argument("--runs", type=int, default=1, help="runs per mode (default 1)")
+    graph.add_argument(
+        "--runs",
+        type=positive_int("a number of runs", high=100),
+        default=1,
+        metavar="N",
+        help="runs per mode (default 1)",
+    )
     graph.add_argument("--json", action="store_true", help="print one JSON object")
     graph.set_defaults(handler=cmd_bench_graph)
     engine = bsub.add_parser(

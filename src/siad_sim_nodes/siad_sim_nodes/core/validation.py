@@ -41,6 +41,8 @@ from .planet import FLAT_NO_GRAVITY
 from .trajectory import EndConditions, TrajectoryState, integrate_trajectory
 from .vehicle import Aeroshell, Vehicle
 
+MAX_CYCLES = 1000  # with default_step's 2e6 steps at most, >= 2000 steps per cycle
+
 
 @dataclass(frozen=True)
 class BallisticRangeProblem:
@@ -82,10 +84,25 @@ class BallisticRangeProblem:
             raise ConfigurationError(
                 f"alpha0_deg={self.alpha0_deg!r}: accepted is a non-zero angle within +-20 deg"
             )
-        if self.b0 <= self.mu**2:
+        try:
+            b0, mu = self.b0, self.mu
+            finite = math.isfinite(b0) and math.isfinite(mu) and math.isfinite(b0 - mu * mu)
+        except (OverflowError, ZeroDivisionError):
+            finite = False
+        if not finite:
+            raise ConfigurationError(
+                "these parameters overflow double precision in b0 or mu (Eqs. 11-13): accepted are "
+                "physical magnitudes (the paper's shot: mass 3500 kg, iyy 5000 kg m^2, diameter 4.5 m)"
+            )
+        if b0 <= mu**2:
             raise ConfigurationError(
                 "these parameters give no oscillation (b0 <= mu^2): make cm_alpha more negative "
                 "or |cmq| smaller"
+            )
+        if not self.cycles <= MAX_CYCLES:
+            raise ConfigurationError(
+                f"these parameters give {self.cycles:.3g} oscillation cycles between v0 and v1: "
+                f"accepted are at most {MAX_CYCLES} (the Euler step resolves each cycle)"
             )
 
     @property
