@@ -26,6 +26,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
+
 from ..config.scenario import RunSpec, Scenario
 from ..core.sensors import AirDataSensor
 from ..core.stepper import StepSimulation
@@ -68,6 +70,9 @@ class RunObservation:
     mach_alpha_10: true Mach at which |alpha| first reached the alpha limit
     (CaseConfig.alpha_limit_deg), if that happened at or before end_time
     (the graph: its ALPHA_LIMIT_EXCEEDED event, if sim_time <= end_time).
+    history: None, or the run's truth at every step up to end_step (for `campaign --rerun`):
+    numpy float64 arrays under "time_s" (s), "mach" (1), "alpha_deg" (deg) and
+    "alpha_envelope_deg" (deg), all of one length.
     """
 
     commands: list = field(default_factory=list)  # CommandRecord, in issue order
@@ -78,18 +83,28 @@ class RunObservation:
     end_time: float = 0.0
     mach_alpha_10: float | None = None
     engine: str = "in-process"
+    history: dict | None = None
 
 
-def simulate(spec: RunSpec) -> RunObservation:
-    """The default engine: one run in-process (see the module docstring)."""
+HISTORY_KEYS = ("time_s", "mach", "alpha_deg", "alpha_envelope_deg")
+
+
+def simulate(spec: RunSpec, history: bool = False) -> RunObservation:
+    """The default engine: one run in-process (see the module docstring).
+
+    history: also keep the truth of every step in RunObservation.history (opt-in: ~67 kB a run).
+    """
     sim = StepSimulation(spec.case)
     sensor = AirDataSensor(spec.sensors)
     logic = DeployStateMachine(spec.deploy)
     observation = RunObservation()
     end_reason = None
+    samples: list | None = [] if history else None
     try:
         truth = sim.truth
         while True:
+            if samples is not None:
+                samples.append((truth.time, truth.mach, truth.alpha / DEG, truth.alpha_envelope / DEG))
             sample = sensor.sample(truth.step, truth.time, truth.mach, truth.alpha)
             for command in logic.step(truth.step, truth.time, sample):
                 observation.commands.append(
@@ -125,7 +140,15 @@ def simulate(spec: RunSpec) -> RunObservation:
     observation.end_step, observation.end_time = truth.step, truth.time
     if sim.crossing_time is not None and sim.crossing_time <= truth.time + 1e-12:
         observation.mach_alpha_10 = sim.crossing_mach
+    if samples is not None:
+        columns = np.asarray(samples, dtype=np.float64).reshape(-1, len(HISTORY_KEYS)).T
+        observation.history = dict(zip(HISTORY_KEYS, columns))
     return observation
+
+
+def simulate_with_history(spec: RunSpec) -> RunObservation:
+    """simulate(spec, history=True): a picklable runner for run_campaign's process pool."""
+    return simulate(spec, history=True)
 
 
 def observation_from_records(
@@ -259,6 +282,7 @@ class CampaignResult:
     engine: str
     jobs: int
     wall_time_s: float
+    histories: dict = field(default_factory=dict)  # run index -> RunObservation.history, where given
 
     @property
     def runs(self) -> int:
@@ -315,7 +339,8 @@ def run_campaign(
                     progress(done, runs)
     wall = time.perf_counter() - started
     rows = [evaluate(spec, observations[spec.index], scenario.requirements) for spec in specs]
-    return CampaignResult(scenario, rows, engine, jobs, wall)
+    histories = {i: o.history for i, o in observations.items() if o.history is not None}
+    return CampaignResult(scenario, rows, engine, jobs, wall, histories)
 
 
 def default_jobs() -> int:

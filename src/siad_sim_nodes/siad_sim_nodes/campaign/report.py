@@ -310,5 +310,12 @@ def write_report(result: CampaignResult, out) -> dict:
     return summary
 
 
+def write_rerun(result: CampaignResult, path):
+    """The campaign as a Rerun recording at path (visualization.campaign_view)."""
+    from ..visualization.campaign_view import write_campaign_recording
+
+    return write_campaign_recording(result, path)
+
+
 def default_out_dir(scenario_path) -> str:
     return os.path.join("campaigns", Path(scenario_path).stem)

@@ -4,10 +4,14 @@
     siad-sim sweep cmq-scale --values 0.5,1 --engine reference           # the solve_ivp oracle
     siad-sim sweep cmq-dmach --values 0:1.5:0.01 --scheduler tcp://HOST:8786 --out d.parquet
     siad-sim bench engine --cases 200 [--json]
+    siad-sim sweep cmq-max --values 0.18,0.6,1,1.5,2.7 --rerun fig10.rrd   # Fig. 10 as Rerun views
 
 --out streams every finished case to the file (CSV, or Parquet by extension);
 re-running the same sweep with the same --out resumes it and computes only
 the missing cases (siad_sim_nodes/batch/results.py).
+
+--rerun OUT.rrd also writes the sweep as a Rerun recording (visualization/sweep_view.py): the
+alpha histories of every case come from the batch engine with histories, in this process.
 """
 
 from __future__ import annotations
@@ -67,6 +71,10 @@ def cmd_sweep(args) -> int:
     from ..batch.sweep import run_sweep, to_points
     from ..progress import ProgressBar
 
+    if args.rerun is not None:
+        from ..visualization.replay import check_rrd_output
+
+        check_rrd_output(args.rerun, "--rerun")
     if not args.values:
         raise UsageError(
             f"sweep {args.parameter}: the grid has no cases (--values gives no "
@@ -95,6 +103,14 @@ def cmd_sweep(args) -> int:
         f"[{run.engine} engine, {run.where}, {run.workers} worker(s), {run.wall_time_s:.2f} s]"
     )
     sys.stderr.write(note + "\n")
+    if args.rerun is not None:
+        from ..visualization.sweep_view import write_sweep_recording
+
+        written = write_sweep_recording(args.parameter, args.values, args.siad, run.rows, args.rerun)
+        sys.stderr.write(
+            f"siad-sim sweep: Rerun recording {args.rerun}: {written.series} alpha series, "
+            f"{written.size_bytes or 0} bytes in {written.write_time_s:.1f} s\n"
+        )
     if args.json:
         print(json.dumps(to_points(run.rows)))
         return 0
@@ -247,6 +263,13 @@ def add_commands(sub) -> None:
         help="cases per task (default: automatic)",
     )
     sweep.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    sweep.add_argument(
+        "--rerun",
+        metavar="OUT.rrd",
+        default=None,
+        help="also write a Rerun recording: M_alpha=10 against the value and alpha against Mach, "
+        "one series per value (the paper's Figs. 10-13)",
+    )
     sweep.set_defaults(handler=cmd_sweep)
 
     bench = sub.add_parser("bench", help="benchmarks (they measure; they assert nothing)")

@@ -1,4 +1,4 @@
-"""`siad-sim campaign SCENARIO.yaml --runs N [--jobs J] [--graph] [--out DIR]`.
+"""`siad-sim campaign SCENARIO.yaml --runs N [--jobs J] [--graph] [--out DIR] [--rerun OUT.rrd]`.
 
 Bad input (unknown keys, impossible ranges, a missing policy, unreadable files) exits with
 status 2 and one line naming the key.
@@ -6,6 +6,11 @@ status 2 and one line naming the key.
 --graph: each run goes through the full ROS 2 graph (graph.runner.run_campaign_case, a
 RunSpec -> campaign.RunObservation function imported only then, so the default in-process
 engine never imports ROS). Each graph run picks its own ROS domain, so --jobs > 1 works.
+
+--rerun OUT.rrd: also a Rerun recording of the campaign (every run's alpha against Mach, failed
+runs apart, the pass/fail histograms; visualization/campaign_view.py). The in-process engine
+then keeps each run's history (campaign.engine.simulate_with_history); --graph runs bring theirs
+in RunObservation.history when the graph runner fills it.
 """
 
 from __future__ import annotations
@@ -45,15 +50,25 @@ def add_commands(subparsers) -> None:
         "--out", default=None, metavar="DIR", help="report folder (default campaigns/<scenario name>)"
     )
     campaign.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    campaign.add_argument(
+        "--rerun",
+        metavar="OUT.rrd",
+        default=None,
+        help="also write a Rerun recording: every run's alpha against Mach (failed runs in red), "
+        "the pass/fail histograms and the summary",
+    )
     campaign.set_defaults(handler=cmd_campaign)
 
 
 def cmd_campaign(args) -> int:
     from ..campaign import load_scenario, run_campaign, write_report
-    from ..campaign.engine import default_jobs, simulate
-    from ..campaign.report import default_out_dir
+    from ..campaign.engine import default_jobs, simulate, simulate_with_history
+    from ..campaign.report import default_out_dir, write_rerun
     from ..progress import ProgressBar
+    from ..visualization.replay import check_rrd_output
 
+    if args.rerun is not None:
+        check_rrd_output(args.rerun, "--rerun")
     scenario = load_scenario(args.scenario)
     if scenario.requirements is None:
         raise ConfigurationError(
@@ -69,11 +84,17 @@ def cmd_campaign(args) -> int:
 
         runner, engine = run_campaign_case, "ros-graph"
     else:
-        runner, engine = simulate, "in-process"
+        runner, engine = (simulate_with_history if args.rerun else simulate), "in-process"
     jobs = default_jobs() if args.jobs == 0 else args.jobs
     out = args.out or default_out_dir(args.scenario)
     progress = None if args.no_progress else ProgressBar(args.runs, f"campaign {scenario.name}")
     result = run_campaign(scenario, args.runs, jobs, runner=runner, engine=engine, progress=progress)
     write_report(result, out)
     print(f"{result.summary_line()}; report in {out}")
+    if args.rerun is not None:
+        written = write_rerun(result, args.rerun)
+        print(
+            f"  Rerun recording {args.rerun}: {written.drawn} of {written.runs} runs drawn "
+            f"({written.failed} failed), {written.size_bytes or 0} bytes in {written.write_time_s:.1f} s"
+        )
     return 0

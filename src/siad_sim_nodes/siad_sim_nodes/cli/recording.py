@@ -8,8 +8,9 @@ Handlers return the exit status; bad input raises UsageError or a ConfigurationE
 - `siad-sim bag repair BAG`: rebuild the MCAP summary and metadata.yaml after a killed recorder
   (originals kept as *.orig).
 - `siad-sim play BAG [--topics T,...] [--rate X] [--wait S]`: republish onto ROS with sim time.
-- `siad-sim compare RUN_A RUN_B [--json]`: differences in events and alpha history; exit 0 when
-  equal within tolerance, 1 when not.
+- `siad-sim compare RUN_A RUN_B [--json] [--rerun OUT.rrd]`: differences in events and alpha
+  history; exit 0 when equal within tolerance, 1 when not. --rerun also writes both runs
+  overlaid in one Rerun recording, with these differences in its text panel.
 """
 
 from __future__ import annotations
@@ -69,6 +70,12 @@ def add_commands(sub) -> None:
     compare.add_argument("run_a", metavar="RUN_A", help="recording or run folder")
     compare.add_argument("run_b", metavar="RUN_B", help="recording or run folder")
     compare.add_argument("--json", action="store_true", help="print one JSON object")
+    compare.add_argument(
+        "--rerun",
+        metavar="OUT.rrd",
+        default=None,
+        help="also write both runs overlaid in one Rerun recording, with these differences",
+    )
     compare.set_defaults(handler=cmd_compare)
 
 
@@ -182,7 +189,15 @@ def cmd_play(args) -> int:
 def cmd_compare(args) -> int:
     from ..recording.compare import compare_runs
 
+    if args.rerun is not None:
+        from ..visualization.replay import check_rrd_output
+
+        check_rrd_output(args.rerun, "--rerun")
     result = compare_runs(args.run_a, args.run_b)
+    if args.rerun is not None:
+        from ..visualization.replay import replay_bags
+
+        replay_bags([args.run_a, args.run_b], rrd_path=args.rerun, notes=result.lines())
     if args.json:
         print(json.dumps(result.as_dict(), allow_nan=False))
     else:

@@ -1,8 +1,11 @@
 """`siad-sim replay`: the Rerun commands of the command line.
 
-cli.py adds them with `add_visualization_commands(subparsers)`. Bad input (a missing path, a
-folder that is not a bag, a truncated MCAP, a bag of another project, a busy port) raises
+cli adds them with `add_commands(subparsers)`. Bad input (a missing path, a folder that is not
+a bag, a truncated MCAP, a bag of another project, a busy port) raises
 ConfigurationError/UsageError, which cli.main prints as one line with exit status 2.
+
+`siad-sim replay BAG` makes the recording of one run; `siad-sim replay RUN_A RUN_B ...` overlays
+several in one recording (visualization/overlay.py).
 """
 
 from __future__ import annotations
@@ -32,15 +35,23 @@ def add_commands(subparsers) -> None:
 
     replay = subparsers.add_parser(
         "replay",
-        help="turn a recording (rosbag2 folder or .mcap) into a Rerun recording",
+        help="turn recordings (rosbag2 folder, .mcap or run folder) into a Rerun recording",
         description=(
             "Turn a siad-sim recording into a Rerun recording on the sim_time timeline: alpha "
-            "with the limit and envelope, sensed vs true alpha and Mach, dynamic pressure, C_mq, "
-            "C_m_alpha, inflation fraction and the deploy events, with the default blueprint. "
-            "Without --rrd and without a viewer option it writes BAG.rrd next to BAG."
+            "against Mach with the limit, envelope, commands and M_alpha=10, alpha against time, "
+            "sensed vs true alpha and Mach, dynamic pressure, C_mq, C_m_alpha, inflation fraction "
+            "and the deploy events, with the default blueprint. Several recordings are overlaid "
+            "in one recording, each under /runs/<name> in its own colour, with their differences. "
+            "Without --rrd and without a viewer option it writes BAG.rrd next to BAG (several: "
+            "overlay.rrd next to the first run)."
         ),
     )
-    replay.add_argument("bag", metavar="BAG", help="rosbag2 folder (metadata.yaml + .mcap) or .mcap file")
+    replay.add_argument(
+        "bags",
+        nargs="+",
+        metavar="BAG",
+        help="rosbag2 folder (metadata.yaml + .mcap), .mcap file or run folder; several: an overlay",
+    )
     replay.add_argument("--rrd", metavar="OUT.rrd", help="write the Rerun recording to this file")
     viewer = replay.add_mutually_exclusive_group()
     viewer.add_argument("--spawn", action="store_true", help="send it to a newly spawned native Rerun viewer")
@@ -84,21 +95,32 @@ def default_rrd_path(bag: str):
     return path.with_suffix(".rrd") if path.suffix == ".mcap" else path.parent / f"{path.name}.rrd"
 
 
+def default_overlay_path(first: str):
+    """overlay.rrd next to the first run (runs/a/bag or runs/a -> runs/overlay.rrd)."""
+    from pathlib import Path
+
+    path = Path(first)
+    run = path.parent if path.name == "bag" or path.suffix == ".mcap" else path
+    return run.parent / "overlay.rrd"
+
+
 def cmd_replay(args) -> int:
     from pathlib import Path
 
-    from ..visualization.replay import replay_bag
+    from ..visualization.replay import replay_bags
 
     rrd = args.rrd
     if rrd is None and not (args.spawn or args.connect or args.web):
-        if Path(args.bag).exists():  # a missing BAG is reported by replay_bag
-            rrd = default_rrd_path(args.bag)
+        if all(Path(b).exists() for b in args.bags):  # a missing BAG is reported by replay_bags
+            rrd = (
+                default_rrd_path(args.bags[0]) if len(args.bags) == 1 else default_overlay_path(args.bags[0])
+            )
 
     def serving(url):
         print(f"siad-sim replay: web viewer at {url} (serving on 127.0.0.1; Ctrl-C to stop)", flush=True)
 
-    result = replay_bag(
-        args.bag,
+    result = replay_bags(
+        args.bags,
         rrd_path=rrd,
         spawn=args.spawn,
         connect=args.connect,
@@ -117,8 +139,12 @@ def cmd_replay(args) -> int:
         where.append(f"sent to {args.connect}")
     if args.web:
         where.append("served to the web viewer (stopped)")
+    runs = (
+        f"{result.bag}"
+        if len(result.bags) <= 1
+        else f"{len(result.bags)} runs ({', '.join(map(str, result.bags))})"
+    )
     print(
-        f"siad-sim replay: {result.alpha_samples} alpha samples from {result.bag}; " + ", ".join(where),
-        flush=True,
+        f"siad-sim replay: {result.alpha_samples} alpha samples from {runs}; " + ", ".join(where), flush=True
     )
     return 0

@@ -3,6 +3,8 @@
 `LiveRerunLogger` takes decoded messages as they arrive and sends them to a viewer in small
 column batches: the same entities, styles and default blueprint as `siad-sim replay`, on the
 same `sim_time` timeline (message stamps), so the live view and the run's run.rrd look alike.
+While the run goes on, the time axes follow the newest data and the alpha axes span 1.5 x the
+limit; when it ends (close()) the blueprint with the ranges of the finished run replaces it.
 
 Viewer targets (the `viewer` argument):
     "spawn"          start a native viewer (`rerun`) on a free local port and stream to it
@@ -76,8 +78,9 @@ class LiveRerunLogger:
         )
         if recording_name:
             rr.send_recording_name(recording_name, recording=self.rec)
-        S.RunLogger.log_styles(self.rec)
         self.logger = S.RunLogger(alpha_limit_deg)
+        self.logger.log_styles(self.rec)
+        self._own_blueprint = blueprint is not None
         self.flush_period = float(flush_period)
         self._last_flush = time.monotonic()
         self.rows_sent = 0
@@ -102,11 +105,16 @@ class LiveRerunLogger:
         return sent
 
     def close(self, timeout_sec: float = 3.0) -> None:
-        """Send the rest (markers placed at the last alpha known) and disconnect."""
+        """Send the rest (markers placed at the last alpha known), then the blueprint with the
+        ranges of the finished run (as `siad-sim replay` would make it), and disconnect."""
         if self.closed:
             return
         self.flush(final=True)
         self.closed = True
+        if not self._own_blueprint and self.logger.counts.get("/attitude/pitch"):
+            from .replay import run_layout
+
+            self.rec.send_blueprint(default_blueprint(layout=run_layout([self.logger])))
         try:
             self.rec.flush(timeout_sec=timeout_sec)
         finally:

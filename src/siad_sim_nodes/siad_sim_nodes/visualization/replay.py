@@ -15,6 +15,7 @@ series.py; the layout in blueprint.py.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import os
 import shutil
@@ -31,11 +32,15 @@ from urllib.parse import quote
 from ..errors import ConfigurationError, SiadSimError
 from . import series as S
 from .bagreader import Bag, BagError, iter_messages, open_bag
-from .blueprint import default_blueprint
+from .blueprint import RunLayout, default_blueprint
+from .trace import alpha_range_deg
 
 DEFAULT_WEB_PORT = 9090
 DEFAULT_GRPC_PORT = 9876
 LOCALHOST = "127.0.0.1"
+STOP_GRACE_S = 3.0
+"""How long WebViewerServer.stop() waits after SIGTERM before SIGKILL."""
+PR_SET_PDEATHSIG = 1
 
 
 @dataclass
@@ -43,8 +48,9 @@ class ReplayResult:
     bag: Path
     rrd: Path | None  # the .rrd written (None if only streamed)
     recording_id: str
-    counts: dict = field(default_factory=dict)  # topic -> messages logged
+    counts: dict = field(default_factory=dict)  # topic -> messages logged (of every recording)
     url: str | None = None  # web viewer URL (web=True)
+    bags: list = field(default_factory=list)  # every recording replayed, in order
 
     @property
     def alpha_samples(self) -> int:
@@ -90,17 +96,18 @@ def _alpha_limit(bag: Bag, alpha_limit_deg) -> float:
     return value
 
 
-def log_bag(bag: Bag, rec, *, alpha_limit_deg: float = S.DEFAULT_ALPHA_LIMIT_DEG) -> dict:
-    """Log every message of `bag` that this project plots to the recording stream `rec`."""
-    import rerun as rr
+def open_recording(path) -> Bag:
+    """Open a recording: a rosbag2 folder, an .mcap file, or a run folder holding `bag/`."""
+    path = Path(path)
+    if path.is_dir() and not (path / "metadata.yaml").exists() and (path / "bag" / "metadata.yaml").is_file():
+        path = path / "bag"
+    return open_bag(path)
 
-    rr.send_recording_name(bag.name, recording=rec)
-    S.RunLogger.log_styles(rec)
-    # rec.log() goes through the time-driven batcher, send_columns() does not: flush here so that
-    # the static chunks always come first and the file's chunk order never depends on timing
-    rec.flush(timeout_sec=60.0)
-    logger = S.RunLogger(alpha_limit_deg)
-    for topic, _log_time, msg in iter_messages(bag, S.RunLogger.topics):
+
+def read_bag(bag: Bag, logger: S.RunLogger) -> dict:
+    """Feed every message of `bag` that `logger` plots to it, in log-time order (the one place
+    that reads a recording's messages); returns topic -> messages read."""
+    for topic, _log_time, msg in iter_messages(bag, logger.topics):
         try:
             logger.add(topic, msg)
         except (AttributeError, TypeError, ValueError) as exc:
@@ -108,8 +115,36 @@ def log_bag(bag: Bag, rec, *, alpha_limit_deg: float = S.DEFAULT_ALPHA_LIMIT_DEG
                 f"{bag.path}: a {topic} message does not have the fields siad-sim expects "
                 f"({exc}); a recording of another version?"
             ) from None
+    return {topic: n for topic, n in logger.counts.items() if topic in logger.topics}
+
+
+def run_layout(loggers) -> RunLayout:
+    """The views' ranges from recorded runs: +-alpha up to each parachute command, last sim time."""
+    traces = [logger.trace() for logger in loggers]
+    limit = max(logger.alpha_limit_deg for logger in loggers)
+    end = max((tr.last_time_s or 0.0 for tr in traces), default=0.0)
+    return RunLayout(alpha_half_deg=alpha_range_deg(traces, limit), end_time_s=end)
+
+
+def send_run(rec, logger: S.RunLogger) -> None:
+    """Send a logger's whole run: styles, alpha against Mach and the summary (static), then the
+    columns. The static part is flushed first: rec.log() goes through the time-driven batcher,
+    send_columns() does not, so this keeps the file's chunk order independent of timing."""
+    logger.log_styles(rec)
+    logger.draw_mach_plot(rec)
+    rec.flush(timeout_sec=60.0)
     logger.flush(rec, final=True)
-    return {topic: n for topic, n in logger.counts.items() if topic in S.RunLogger.topics}
+
+
+def log_bag(bag: Bag, rec, *, alpha_limit_deg: float = S.DEFAULT_ALPHA_LIMIT_DEG) -> dict:
+    """Log every message of `bag` that this project plots to the recording stream `rec`."""
+    import rerun as rr
+
+    logger = S.RunLogger(alpha_limit_deg)
+    counts = read_bag(bag, logger)
+    rr.send_recording_name(bag.name, recording=rec)
+    send_run(rec, logger)
+    return counts
 
 
 def new_recording(recording_id: str, application_id: str = S.APPLICATION_ID):
@@ -137,7 +172,7 @@ def replay_bag(
 ) -> ReplayResult:
     """Turn the recording at `bag_path` into a Rerun recording.
 
-    rrd_path: write it to this .rrd file (with the default blueprint).
+    rrd_path: write it to this .rrd file (with the default blueprint, its ranges from the data).
     spawn: also send it to a newly spawned native viewer; connect: to the viewer at this address
     (PORT, HOST:PORT or a rerun+http URL); web: serve it to the web viewer on 127.0.0.1
     (web_port for the page, grpc_port for the data; see WebViewerServer) and block until Ctrl-C
@@ -145,23 +180,72 @@ def replay_bag(
     whole recording is in the server, i.e. when a browser opening url sees all of it.
     At most one of spawn, connect and web. Raises BagError for bad recordings.
     """
+    return replay_bags(
+        [bag_path],
+        rrd_path,
+        spawn,
+        connect,
+        web,
+        web_port=web_port,
+        grpc_port=grpc_port,
+        alpha_limit_deg=alpha_limit_deg,
+        on_serving=on_serving,
+        blueprint=blueprint,
+    )
+
+
+def replay_bags(
+    bag_paths,
+    rrd_path=None,
+    spawn: bool = False,
+    connect: str | None = None,
+    web: bool = False,
+    *,
+    web_port: int = DEFAULT_WEB_PORT,
+    grpc_port: int = DEFAULT_GRPC_PORT,
+    alpha_limit_deg: float | None = None,
+    on_serving=None,
+    blueprint=None,
+    notes: list[str] | None = None,
+) -> ReplayResult:
+    """replay_bag of one recording, or of several overlaid in one recording (overlay.py; notes:
+    extra lines for its differences panel, e.g. `siad-sim compare`'s findings)."""
     import rerun as rr
 
+    paths = list(bag_paths)
+    if not paths:
+        raise ConfigurationError("no recording given; accepted is one or more bag or run folders")
     if sum(bool(x) for x in (spawn, connect, web)) > 1:
         raise ConfigurationError("choose at most one of spawn, connect and web")
     connect_url = grpc_url(connect) if connect else None
-    bag = open_bag(bag_path)
-    limit = _alpha_limit(bag, alpha_limit_deg)
+    bags = [open_recording(p) for p in paths]
+    limit = _alpha_limit(bags[0], alpha_limit_deg)
     rrd = Path(rrd_path) if rrd_path is not None else None
     if rrd is not None:
         _check_writable(rrd)
     if web:
         _check_port_free(web_port, "--web-port")
         _check_port_free(grpc_port, "--grpc-port")
-    blueprint = blueprint if blueprint is not None else default_blueprint()
-    recording_id = bag.recording_id()
     if spawn:
         check_display()
+    if len(bags) == 1:
+        logger = S.RunLogger(limit)
+        counts = read_bag(bags[0], logger)
+        blueprint = blueprint if blueprint is not None else default_blueprint(layout=run_layout([logger]))
+        recording_id, name = bags[0].recording_id(), bags[0].name
+
+        def send(rec):
+            rr.send_recording_name(name, recording=rec)
+            send_run(rec, logger)
+
+    else:
+        from .overlay import Overlay
+
+        overlay = Overlay(bags, limit, notes=notes)
+        counts = overlay.read()
+        blueprint = blueprint if blueprint is not None else overlay.blueprint()
+        recording_id, name = overlay.recording_id(), overlay.name
+        send = overlay.send
     server = None
     try:
         rec = new_recording(recording_id)
@@ -177,17 +261,18 @@ def replay_bag(
             sinks.append(rr.GrpcSink(server.grpc_url))
         rec.set_sinks(*sinks, default_blueprint=blueprint)
         try:
-            counts = log_bag(bag, rec, alpha_limit_deg=limit)
+            send(rec)
         finally:
             rec.flush(timeout_sec=60.0)
             rec.disconnect()
-        result = ReplayResult(bag=bag.path, rrd=rrd, recording_id=recording_id, counts=counts)
+        result = ReplayResult(bag=bags[0].path, rrd=rrd, recording_id=recording_id, counts=counts)
+        result.bags = [b.path for b in bags]
         if server is not None:
             result.url = server.url
-            if on_serving is not None:
-                on_serving(server.url)
             with _sigterm_as_interrupt():
                 try:
+                    if on_serving is not None:
+                        on_serving(server.url)
                     status = server.wait()
                 except KeyboardInterrupt:
                     status = None
@@ -276,12 +361,14 @@ class WebViewerServer:
         grpc_port: int = DEFAULT_GRPC_PORT,
         startup_timeout: float = 60.0,
         server_memory_limit: str = "2GiB",
+        files=(),
     ):
         self.web_port, self.grpc_port = int(web_port), int(grpc_port)
         self.url = web_viewer_url(self.web_port, self.grpc_port)
         self.grpc_url = f"rerun+http://{LOCALHOST}:{self.grpc_port}/proxy"
         self.startup_timeout = startup_timeout
         self.server_memory_limit = server_memory_limit
+        self.files = [str(f) for f in files]  # .rrd files the server loads itself (file mode)
         self.process: subprocess.Popen | None = None
         self._log = None
 
@@ -291,6 +378,7 @@ class WebViewerServer:
         self._log = tempfile.TemporaryFile(mode="w+")
         cmd = [
             rerun_executable(),
+            *self.files,
             "--serve-web",
             "--bind",
             LOCALHOST,
@@ -303,7 +391,12 @@ class WebViewerServer:
             "--hide-welcome-screen",
         ]
         self.process = subprocess.Popen(
-            cmd, stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True
+            cmd,
+            stdin=subprocess.DEVNULL,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,  # Ctrl-C in a terminal reaches us, and we stop the server
+            preexec_fn=_die_with_parent(os.getpid()),
         )
         deadline = time.monotonic() + self.startup_timeout
         while time.monotonic() < deadline:
@@ -332,14 +425,16 @@ class WebViewerServer:
         assert self.process is not None
         return self.process.wait()
 
-    def stop(self) -> None:
+    def stop(self, grace_s: float = STOP_GRACE_S) -> None:
+        """SIGTERM, then SIGKILL after grace_s: the server only relays data we still have, so
+        nothing is lost by not waiting for a graceful shutdown (it can take long under load)."""
         if self.process is not None and self.process.poll() is None:
             self.process.terminate()
             try:
-                self.process.wait(10)
+                self.process.wait(grace_s)
             except subprocess.TimeoutExpired:
                 self.process.kill()
-                self.process.wait(10)
+                self.process.wait()
         if self._log is not None:
             self._log.close()
             self._log = None
@@ -350,6 +445,20 @@ class WebViewerServer:
     def __exit__(self, *exc):
         self.stop()
         return False
+
+
+def _die_with_parent(parent_pid: int):
+    """A preexec_fn: the child gets SIGKILL when this process dies, even by SIGKILL (Linux
+    PR_SET_PDEATHSIG; it fires when the forking thread ends, so start servers from the main
+    thread), and exits at once if the parent is already gone."""
+
+    def preexec():
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        if os.getppid() != parent_pid:  # the parent died before prctl took effect
+            os._exit(1)
+
+    return preexec
 
 
 def _port_open(port: int) -> bool:
@@ -374,6 +483,25 @@ def _free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
         sock.bind((LOCALHOST, 0))
         return sock.getsockname()[1]
+
+
+def check_rrd_output(path, option: str = "--rerun") -> None:
+    """An .rrd output path given on the command line: a writable file ending in .rrd (checked
+    before the work starts; a file that did not exist is not left behind)."""
+    out = Path(path)
+    if out.is_dir() or out.suffix != ".rrd":
+        raise ConfigurationError(f"{option} {path}: accepted is a file path ending in .rrd, e.g. out.rrd")
+    existed = out.exists()
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with open(out, "ab"):
+            pass
+    except OSError as exc:
+        raise ConfigurationError(
+            f"{option} {path}: cannot write ({exc.strerror}); accepted is a writable .rrd path"
+        ) from None
+    if not existed:
+        out.unlink()
 
 
 def _check_writable(path: Path) -> None:

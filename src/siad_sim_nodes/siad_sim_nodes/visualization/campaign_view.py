@@ -1,0 +1,417 @@
+"""A Monte Carlo campaign as one Rerun recording (`siad-sim campaign ... --rerun OUT.rrd`).
+
+Entities (static unless said otherwise):
+
+    /campaign/alpha_mach/...                   alpha against Mach of every run with a history
+        passed/run_NNNN, failed/run_NNNN       one LineStrips2D per run, up to its parachute
+                                               command: passed translucent blue, failed red on top
+        chute                                  every run's parachute command (Mach, alpha), pass/fail
+        requirements                           the parachute Mach window and the |alpha| limit
+    /campaign/alpha/passed|failed/run_NNNN     alpha (deg) against sim_time, every run (send_columns)
+    /campaign/chute_mach/passed|failed         BarChart: true Mach at the parachute command
+    /campaign/chute_alpha/passed|failed        BarChart: |alpha_true| at the parachute command
+    /campaign/summary                          TextDocument: counts, failures by requirement,
+                                               the failed runs
+
+Histories come from CampaignResult.histories (RunObservation.history: the in-process engine's
+opt-in capture, or the graph engine's); runs without one are counted everywhere but drawn
+nowhere, and the summary says how many.
+
+Size: a history has one sample per step (100 Hz); DECIMATE_BIN_S keeps, per bin of that much
+sim time, the first sample and the minimum and maximum of alpha, so the oscillation's peaks
+survive (README numbers: size and write time of a 200-run campaign with and without it).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .blueprint import plot2d_view, time_plot
+from .machplot import alpha_mach_plot, log_limit
+from .trace import Marker, RunTrace, alpha_range_deg, trace_from_arrays
+
+CAMPAIGN = "/campaign"
+ALPHA_MACH = f"{CAMPAIGN}/alpha_mach"
+ALPHA_TIME = f"{CAMPAIGN}/alpha"
+CHUTE_MACH = f"{CAMPAIGN}/chute_mach"
+CHUTE_ALPHA = f"{CAMPAIGN}/chute_alpha"
+SUMMARY = f"{CAMPAIGN}/summary"
+PASSED_RGBA = (31, 119, 180, 110)
+FAILED_RGB = (214, 39, 40)
+DECIMATE_BIN_S = 0.05
+CAMPAIGN_PLOT_HEIGHT = 420.0
+TIMELINE = "sim_time"
+
+
+@dataclass
+class CampaignRecording:
+    """What was written: runs drawn, their points, the file and the time it took."""
+
+    path: Path | None
+    runs: int
+    drawn: int  # runs with a history
+    passed: int
+    failed: int
+    points: int  # alpha samples logged (alpha against Mach and against time)
+    write_time_s: float
+    size_bytes: int | None
+
+
+def alpha_limit_of(scenario) -> float:
+    """The alpha limit of the scenario's runs (CaseConfig.alpha_limit_deg), deg; 10 if not given."""
+    base = getattr(scenario, "base", None)
+    value = getattr(getattr(base, "case", None), "alpha_limit_deg", None)
+    return float(value) if value is not None else 10.0
+
+
+def run_entity(row) -> str:
+    return f"{'passed' if row['passed'] else 'failed'}/run_{int(row['run']):04d}"
+
+
+def campaign_traces(result, alpha_limit_deg: float) -> dict[int, RunTrace]:
+    """run index -> RunTrace of every run with a history (cut at its parachute command)."""
+    traces = {}
+    for row in result.rows:
+        history = result.histories.get(row["run"])
+        if history is None:
+            continue
+        markers = []
+        for kind, t_key, m_key in (
+            ("siad_deploy_command", "siad_time_s", "siad_true_mach"),
+            ("parachute_deploy_command", "chute_time_s", "chute_true_mach"),
+        ):
+            if row.get(t_key) is not None:
+                markers.append(Marker(kind, row[t_key], row[m_key], None))
+        traces[row["run"]] = trace_from_arrays(
+            f"run {row['run']}",
+            history["time_s"],
+            history["mach"],
+            history["alpha_deg"],
+            history.get("alpha_envelope_deg"),
+            alpha_limit_deg=alpha_limit_deg,
+            model_end_s=row.get("chute_time_s"),
+            markers=markers,
+            passed=bool(row["passed"]),
+        )
+    return traces
+
+
+def decimate(time_s, values, bin_s: float):
+    """Per bin of bin_s: first sample, minimum and maximum (in time order); indices kept."""
+    t = np.asarray(time_s, dtype=np.float64)
+    v = np.asarray(values, dtype=np.float64)
+    if t.size <= 3 or bin_s <= 0:
+        return np.arange(t.size)
+    bins = np.floor((t - t[0]) / bin_s).astype(np.int64)
+    starts = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
+    ends = np.r_[starts[1:], t.size]
+    keep = set(starts.tolist())
+    keep.add(t.size - 1)
+    finite = np.where(np.isfinite(v), v, 0.0)
+    for s, e in zip(starts.tolist(), ends.tolist()):
+        if e - s > 2:
+            keep.add(s + int(np.argmin(finite[s:e])))
+            keep.add(s + int(np.argmax(finite[s:e])))
+    return np.asarray(sorted(keep), dtype=np.int64)
+
+
+def histogram(values, passed, lo: float, hi: float, width: float):
+    """(bin centres, passed counts, failed counts) of values over [lo, hi] in bins of width."""
+    edges = np.arange(lo, hi + width * 1.0001, width)
+    v = np.asarray([x if x is not None else np.nan for x in values], dtype=np.float64)
+    ok = np.asarray(passed, dtype=bool)
+    finite = np.isfinite(v)
+    clipped = np.clip(v, edges[0], edges[-1] - 1e-12)
+    good, _ = np.histogram(clipped[finite & ok], edges)
+    bad, _ = np.histogram(clipped[finite & ~ok], edges)
+    return 0.5 * (edges[:-1] + edges[1:]), good, bad
+
+
+def _range(values, pad: float, step: float, fixed=()):
+    finite = [v for v in values if v is not None and math.isfinite(v)] + [f for f in fixed if f is not None]
+    if not finite:
+        return 0.0, step
+    lo = step * math.floor((min(finite) - pad) / step)
+    hi = step * math.ceil((max(finite) + pad) / step)
+    return lo, max(hi, lo + step)
+
+
+def write_campaign_recording(
+    result,
+    rrd_path=None,
+    *,
+    sinks=(),
+    decimate_bin_s: float | None = DECIMATE_BIN_S,
+    time_series: bool = True,
+    recording_id: str | None = None,
+) -> CampaignRecording:
+    """Write the campaign's recording to rrd_path (and/or extra Rerun sinks); see the module doc.
+
+    decimate_bin_s: None logs every sample. time_series: also alpha against sim_time per run.
+    """
+    import rerun as rr
+
+    from .replay import new_recording
+
+    started = time.perf_counter()
+    scenario = result.scenario
+    limit = alpha_limit_of(scenario)
+    reqs = scenario.requirements
+    traces = campaign_traces(result, limit)
+    rows = result.rows
+    rec = new_recording(recording_id or _campaign_id(result))
+    all_sinks = list(sinks)
+    if rrd_path is not None:
+        all_sinks.append(rr.FileSink(str(rrd_path)))
+    rec.set_sinks(*all_sinks, default_blueprint=campaign_blueprint(traces, limit, rows))
+    rr.send_recording_name(f"campaign {scenario.name}: {len(rows)} runs", recording=rec)
+
+    plot = alpha_mach_plot(
+        list(traces.values()), limit, origin=ALPHA_MACH, include_run_end=False, height=CAMPAIGN_PLOT_HEIGHT
+    )
+    plot.log_frame(rec)
+    log_limit(rec, plot, limit)
+    points = 0
+    chute_xy, chute_colors = [], []
+    for row in rows:
+        trace = traces.get(row["run"])
+        if trace is None:
+            continue
+        keep = decimate(trace.time_s, trace.alpha_deg, decimate_bin_s) if decimate_bin_s else slice(None)
+        mach, alpha = trace.mach[keep], trace.alpha_deg[keep]
+        strips = plot.strips(mach, alpha)
+        failed = not row["passed"]
+        rec.log(
+            plot.path(run_entity(row)),
+            rr.LineStrips2D(
+                strips,
+                colors=[FAILED_RGB if failed else PASSED_RGBA],
+                radii=rr.Radius.ui_points(0.9 if failed else 0.5),
+                draw_order=2.0 if failed else 1.0,
+            ),
+            static=True,
+        )
+        points += int(np.size(mach))
+        if row.get("chute_true_mach") is not None and trace.alpha_deg.size:
+            chute_xy.append(plot.xy([row["chute_true_mach"]], [trace.alpha_deg[-1]])[0])
+            chute_colors.append(FAILED_RGB if failed else (44, 160, 44))
+    if chute_xy:
+        rec.log(
+            plot.path("chute"),
+            rr.Points2D(chute_xy, colors=chute_colors, radii=rr.Radius.ui_points(2.5), draw_order=3.0),
+            static=True,
+        )
+    _log_requirements(rec, plot, reqs)
+    _log_histograms(rec, rows, reqs)
+    rec.log(
+        SUMMARY,
+        rr.TextDocument(summary_markdown(result, traces, limit), media_type="text/markdown"),
+        static=True,
+    )
+    rec.flush(timeout_sec=120.0)  # static first: the chunk order never depends on timing
+    if time_series:
+        points += _log_time_series(rec, rows, traces, limit, decimate_bin_s)
+    rec.flush(timeout_sec=120.0)
+    rec.disconnect()
+    wall = time.perf_counter() - started
+    size = Path(rrd_path).stat().st_size if rrd_path is not None and Path(rrd_path).exists() else None
+    passed = sum(1 for r in rows if r["passed"])
+    return CampaignRecording(
+        Path(rrd_path) if rrd_path is not None else None,
+        len(rows),
+        len(traces),
+        passed,
+        len(rows) - passed,
+        points,
+        wall,
+        size,
+    )
+
+
+def _campaign_id(result) -> str:
+    import hashlib
+    import uuid
+
+    text = f"{result.scenario.name}|{len(result.rows)}|" + "|".join(
+        f"{r['run']}:{r.get('chute_time_s')}:{r.get('mach_alpha_10')}" for r in result.rows
+    )
+    return str(uuid.UUID(bytes=hashlib.sha256(text.encode()).digest()[:16]))
+
+
+def _log_requirements(rec, plot, reqs) -> None:
+    """The parachute Mach window's edges inside the plot, labelled above the frame."""
+    import rerun as rr
+
+    if reqs is None or reqs.chute_mach_min is None:
+        return
+    lines, anchors, labels = [], [], []
+    for mach, text in ((reqs.chute_mach_max, "max"), (reqs.chute_mach_min, "min")):
+        if plot.x.lo <= mach <= plot.x.hi:
+            lines += plot.strips([mach, mach], [plot.y.lo, plot.y.hi])
+            anchors.append([float(plot.xy([mach], [0.0])[0][0]), -28.0])
+            labels.append(f"parachute window {text}: Mach {mach:g}")
+    if lines:
+        rgb = (227, 119, 194)
+        rec.log(
+            plot.path("requirements"),
+            rr.LineStrips2D(lines, colors=[rgb], radii=rr.Radius.ui_points(0.8), draw_order=2.5),
+            static=True,
+        )
+        rec.log(
+            plot.path("requirements/labels"),
+            rr.Points2D(
+                anchors, labels=labels, colors=[rgb], radii=rr.Radius.ui_points(0.1), show_labels=True
+            ),
+            static=True,
+        )
+
+
+def _log_histograms(rec, rows, reqs) -> None:
+    import rerun as rr
+
+    passed = [bool(r["passed"]) for r in rows]
+    fixed = (reqs.chute_mach_min, reqs.chute_mach_max) if reqs is not None and reqs.chute_mach_min else ()
+    for entity, key, width, pad in (
+        (CHUTE_MACH, "chute_true_mach", 0.05, 0.05),
+        (CHUTE_ALPHA, "chute_true_alpha_deg", 0.5, 0.5),
+    ):
+        values = [r.get(key) for r in rows]
+        lo, hi = _range(values, pad, width, fixed if key == "chute_true_mach" else (0.0,))
+        centres, good, bad = histogram(values, passed, lo, hi, width)
+        rec.log(
+            f"{entity}/passed",
+            rr.BarChart(
+                good,
+                abscissa=centres - 0.22 * width,
+                widths=[0.42 * width] * len(centres),
+                color=(44, 160, 44),
+            ),
+            static=True,
+        )
+        rec.log(
+            f"{entity}/failed",
+            rr.BarChart(
+                bad, abscissa=centres + 0.22 * width, widths=[0.42 * width] * len(centres), color=FAILED_RGB
+            ),
+            static=True,
+        )
+
+
+def _log_time_series(rec, rows, traces, limit, decimate_bin_s) -> int:
+    import rerun as rr
+
+    points = 0
+    for row in rows:
+        trace = traces.get(row["run"])
+        if trace is None or trace.time_s.size == 0:
+            continue
+        entity = f"{ALPHA_TIME}/{run_entity(row)}"
+        failed = not row["passed"]
+        rec.log(
+            entity,
+            rr.SeriesLines(
+                names=f"run {row['run']}",
+                colors=[FAILED_RGB if failed else PASSED_RGBA],
+                widths=1.5 if failed else 1.0,
+            ),
+            static=True,
+        )
+        keep = decimate(trace.time_s, trace.alpha_deg, decimate_bin_s) if decimate_bin_s else slice(None)
+        t, a = trace.time_s[keep], trace.alpha_deg[keep]
+        rec.send_columns(
+            entity,
+            indexes=[
+                rr.TimeColumn(TIMELINE, duration=np.round(t * 1e9).astype(np.int64).astype("timedelta64[ns]"))
+            ],
+            columns=rr.Scalars.columns(scalars=a),
+        )
+        points += int(t.size)
+    if points:
+        rec.log(
+            f"{ALPHA_TIME}/limit",
+            rr.SeriesLines(names=["\u00b1limit"] * 2, colors=[FAILED_RGB] * 2),
+            static=True,
+        )
+        end = max(tr.time_s[-1] for tr in traces.values() if tr.time_s.size)
+        rec.send_columns(
+            f"{ALPHA_TIME}/limit",
+            indexes=[
+                rr.TimeColumn(TIMELINE, duration=np.asarray([0, round(end * 1e9)]).astype("timedelta64[ns]"))
+            ],
+            columns=rr.Scalars.columns(scalars=[limit, -limit, limit, -limit]).partition([2, 2]),
+        )
+    return points
+
+
+def summary_markdown(result, traces, limit: float) -> str:
+    rows = result.rows
+    passed = sum(1 for r in rows if r["passed"])
+    failed = [r for r in rows if not r["passed"]]
+    lines = [
+        f"# {passed}/{len(rows)} runs passed",
+        "",
+        f"Campaign **{result.scenario.name}**, {result.engine} engine. Failed runs are red (drawn "
+        f"on top, under `{ALPHA_MACH}/failed`), passed ones translucent blue; alpha is drawn up to "
+        "each run's parachute command.",
+        "",
+    ]
+    if len(traces) < len(rows):
+        lines += [f"{len(rows) - len(traces)} run(s) have no history: counted, not drawn.", ""]
+    counts: dict = {}
+    for r in failed:
+        for f in r["failures"].split():
+            counts[f] = counts.get(f, 0) + 1
+    if counts:
+        lines += ["| failed requirement | runs |", "|---|---|"] + [
+            f"| {k} | {v} |" for k, v in sorted(counts.items())
+        ]
+        lines += [""]
+    if failed:
+        lines += ["| failed run | chute Mach | abs(alpha) at chute | M_alpha=10 |", "|---|---|---|---|"]
+        for r in failed[:25]:
+            mach, alpha = _fmt(r.get("chute_true_mach")), _fmt(r.get("chute_true_alpha_deg"), ".2f")
+            lines.append(f"| {r['run']} | {mach} | {alpha} | {_fmt(r.get('mach_alpha_10'))} |")
+        if len(failed) > 25:
+            lines.append(f"| ... {len(failed) - 25} more | | | |")
+    return "\n".join(lines) + "\n"
+
+
+def _fmt(value, spec=".3f") -> str:
+    return "-" if value is None or not math.isfinite(value) else format(value, spec)
+
+
+def campaign_blueprint(traces, limit, rows, *, collapse_panels: bool = False):
+    import rerun.blueprint as rrb
+
+    from .blueprint import _panels
+
+    end = max((tr.time_s[-1] for tr in traces.values() if tr.time_s.size), default=1.0)
+    half = alpha_range_deg(list(traces.values()), limit)
+    alpha_time = time_plot(
+        "alpha (deg) against sim time, every run",
+        [f"{ALPHA_TIME}/**"],
+        end_time_s=end,
+        y_range=(-half, half),
+        legend=False,
+    )
+    plots = rrb.Vertical(
+        plot2d_view(
+            f"alpha against Mach: {len(traces)} runs (failed in red)", ALPHA_MACH, CAMPAIGN_PLOT_HEIGHT
+        ),
+        alpha_time,
+        row_shares=[3.3, 2],
+    )
+    side = rrb.Vertical(
+        rrb.TextDocumentView(name="campaign summary", origin=SUMMARY),
+        rrb.BarChartView(name="true Mach at the parachute command (green pass, red fail)", origin=CHUTE_MACH),
+        rrb.BarChartView(name="abs(alpha_true) at the parachute command, deg", origin=CHUTE_ALPHA),
+        row_shares=[1.4, 1.3, 1.3],
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(plots, side, column_shares=[2.6, 1.2]), *_panels(collapse_panels), auto_views=False
+    )
