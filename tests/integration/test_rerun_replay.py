@@ -27,12 +27,12 @@ from bagfactory import (
 
 rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402
+from rrdread import RERUN, bag_pitch, rrd_series, rrd_texts  # noqa: E402
 
 from siad_sim_nodes.interface import topics as T  # noqa: E402
 from siad_sim_nodes.visualization import series as S  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-RERUN = [str(Path(sys.executable).with_name("rerun"))]
 
 
 def replay_argv() -> list[str]:
@@ -49,49 +49,6 @@ def replay(*args, timeout=300, env=None):
         cwd=ROOT,
         env=env,
     )
-
-
-def bag_pitch(path):
-    """(stamps ns, alpha_deg, envelope_deg) of /attitude/pitch, read with rosbags' AnyReader."""
-    from rosbags.highlevel import AnyReader
-
-    stamps, alpha, envelope = [], [], []
-    with AnyReader([Path(path)]) as reader:
-        connections = [c for c in reader.connections if c.topic == T.PITCH]
-        for connection, _t, raw in reader.messages(connections=connections):
-            msg = reader.deserialize(raw, connection.msgtype)
-            stamps.append(msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec)
-            alpha.append(msg.alpha_deg)
-            envelope.append(msg.alpha_envelope_deg)
-    return np.array(stamps, dtype=np.int64), np.array(alpha), np.array(envelope)
-
-
-def rrd_series(path, entity, instance=0):
-    """(times ns on sim_time, values of one instance) of a scalar entity in an .rrd, by time."""
-    times, values = [], []
-    for chunk in RrdReader(str(path)).stream().filter(content=entity, is_static=False).to_chunks():
-        if chunk.entity_path != entity:
-            continue
-        batch = chunk.to_record_batch()
-        times += batch.column(S.TIMELINE).cast("int64").to_pylist()
-        values += [v[instance] for v in batch.column("Scalars:scalars").to_pylist()]
-    order = np.argsort(times, kind="stable")
-    return np.asarray(times, dtype=np.int64)[order], np.asarray(values, dtype=float)[order]
-
-
-def rrd_texts(path, entity=S.EVENT_LOG):
-    out = []
-    for chunk in RrdReader(str(path)).stream().filter(content=entity, is_static=False).to_chunks():
-        batch = chunk.to_record_batch()
-        out += [
-            (t, text[0], level[0])
-            for t, text, level in zip(
-                batch.column(S.TIMELINE).cast("int64").to_pylist(),
-                batch.column("TextLog:text").to_pylist(),
-                batch.column("TextLog:level").to_pylist(),
-            )
-        ]
-    return sorted(out)
 
 
 @pytest.fixture(scope="module")
@@ -368,3 +325,68 @@ def test_web_serves_the_viewer_on_localhost_until_interrupted(tmp_path):
         if process.poll() is None:
             process.kill()
             process.wait(10)
+
+
+def _children(pid: int) -> list[int]:
+    """Process ids whose parent is pid (from /proc/*/stat)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    """pid exists and is not a zombie (a killed child nobody reaped yet counts as dead)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+def test_web_server_dies_with_replay_killed_by_sigkill(tmp_path):
+    """Reliability issue: SIGKILL of `replay --web` left `rerun --serve-web` listening. The
+    server now has PR_SET_PDEATHSIG(SIGKILL): it dies with its parent, and its ports close."""
+    import time
+
+    run = write_run_bag(tmp_path / "short", t_end=3.0)
+    web_port, grpc_port = _free_port(), _free_port()
+    process = subprocess.Popen(
+        replay_argv() + [str(run.path), "--web", "--web-port", str(web_port), "--grpc-port", str(grpc_port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    servers = []
+    try:
+        assert "web viewer at" in process.stdout.readline()
+        servers = [
+            pid for pid in _children(process.pid) if "rerun" in Path(f"/proc/{pid}/cmdline").read_text()
+        ]
+        assert len(servers) == 1, servers
+        assert _listening_addresses(web_port) and _listening_addresses(grpc_port)
+        process.kill()
+        process.wait(10)
+        deadline = time.monotonic() + 20
+        while _alive(servers[0]) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _alive(servers[0]), "the rerun server outlived its SIGKILLed parent"
+        while (
+            _listening_addresses(web_port) or _listening_addresses(grpc_port)
+        ) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _listening_addresses(web_port) and not _listening_addresses(grpc_port)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait(10)
+        for pid in servers:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)

@@ -28,7 +28,7 @@ pytestmark = [
 @pytest.mark.slow
 def test_bridge_logs_what_it_receives(tmp_path, ros_domain):
     import rclpy
-    from test_rerun_replay import rrd_series, rrd_texts
+    from rrdread import rrd_series, rrd_texts
 
     from siad_sim_nodes.interface import topics as T
     from siad_sim_nodes.nodes.lockstep import qos_for
@@ -106,6 +106,11 @@ def test_bridge_logs_what_it_receives(tmp_path, ros_domain):
     assert any(text.startswith("SIAD_DEPLOY commanded") for text in texts)
     t_lim, upper = rrd_series(live_rrd, S.ALPHA_LIMIT)
     assert t_lim[0] == times[0] and t_lim[-1] == times[-1] and set(upper) == {10.0}
+    # the live view also draws alpha against Mach, the summary and sensed - true, as a replay does
+    from rerun.chunk import RrdReader
+
+    found = {chunk.entity_path for chunk in RrdReader(str(live_rrd)).stream().to_chunks()}
+    assert {"/alpha_mach/run/alpha/true", S.SUMMARY, S.SENSED_ERROR_ALPHA} <= found
 
 
 def test_bridge_rejects_a_bad_viewer_address(ros_domain):

@@ -122,7 +122,7 @@ def decimate(time_s, values, bin_s: float):
 
 def histogram(values, passed, lo: float, hi: float, width: float):
     """(bin centres, passed counts, failed counts) of values over [lo, hi] in bins of width."""
-    edges = np.arange(lo, hi + width * 1.0001, width)
+    edges = lo + width * np.arange(max(1, round((hi - lo) / width)) + 1)
     v = np.asarray([x if x is not None else np.nan for x in values], dtype=np.float64)
     ok = np.asarray(passed, dtype=bool)
     finite = np.isfinite(v)
