@@ -337,14 +337,12 @@ def test_campaign_recording_holds_every_run(tmp_path):
     verify(out)
     summary = json.loads((report / "summary.json").read_text())
     found = entities(out)
-    drawn = sorted(
-        e
-        for e in found
-        if e.startswith("/campaign/alpha_mach/passed/") or e.startswith("/campaign/alpha_mach/failed/")
-    )
-    assert len(drawn) == 8
-    failed = [e for e in drawn if "/failed/" in e]
-    assert sorted(int(e.rsplit("_", 1)[1]) for e in failed) == summary["failed_runs"]
+    labels = {
+        v: set(static_column(out, f"/campaign/alpha_mach/{v}", "LineStrips2D:labels") or [])
+        for v in ("passed", "failed")
+    }
+    assert len(labels["passed"] | labels["failed"]) == 8 and not labels["passed"] & labels["failed"]
+    assert sorted(int(label.rsplit("_", 1)[1]) for label in labels["failed"]) == summary["failed_runs"]
     series = [
         e for e in found if e.startswith("/campaign/alpha/passed/") or e.startswith("/campaign/alpha/failed/")
     ]

@@ -120,12 +120,11 @@ def test_marker_labels_name_the_value_and_stay_inside_the_plot():
     p = alpha_mach_plot([trace_from_arrays("r", [0, 1], [6.0, 2.2], [1.0, 1.0])], 10.0)
     text = "M_alpha=10 = 2.345"
     x, y = label_anchor(p, 1000.0, "alpha_limit_exceeded", text)
-    assert x == pytest.approx(1000.0 - 0.5 * CHAR_WIDTH * len(text)) and 0 < y < p.height
-    # the second run's labels one step further inside
-    assert (
-        label_anchor(p, 500.0, "siad_deploy_command", "x", 1)[1]
-        > label_anchor(p, 500.0, "siad_deploy_command", "x", 0)[1]
-    )
+    assert x == pytest.approx(1000.0 - 0.5 * CHAR_WIDTH * len(text))  # clamped: the text stays over the plot
+    assert y < 0  # above the frame, where no data line can cross it
+    # the second run's labels two rows higher
+    first, second = (label_anchor(p, 500.0, "siad_deploy_command", "x", i)[1] for i in (0, 1))
+    assert second < first < 0
 
 
 def test_decimate_keeps_the_peaks():

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from . import series as S
-from .plot2d import HEIGHT, WIDTH
+from .plot2d import HEIGHT, WIDTH, top_margin
 
 RANGE_MARGIN = 0.45
 """The time axes extend this fraction of the run past its end: the legend's strip."""
@@ -64,15 +64,17 @@ def time_plot(name, contents, *, end_time_s: float | None = None, y_range=None, 
     )
 
 
-def plot2d_view(name: str, origin: str, height: float = HEIGHT, width: float = WIDTH):
+def plot2d_view(name: str, origin: str, height: float = HEIGHT, label_rows: int = 1, width: float = WIDTH):
     """A Spatial2DView showing a plot2d.Plot2D rectangle (width x height) under `origin`, with
-    room for its tick labels and titles."""
+    room for its tick labels, titles and label_rows rows of labels above the frame."""
     import rerun.blueprint as rrb
 
     return rrb.Spatial2DView(
         name=name,
         origin=origin,
-        visual_bounds=rrb.VisualBounds2D(x_range=[-60.0, width + 20.0], y_range=[-50.0, height + 62.0]),
+        visual_bounds=rrb.VisualBounds2D(
+            x_range=[-66.0, width + 20.0], y_range=[-top_margin(label_rows), height + 62.0]
+        ),
     )
 
 
@@ -112,11 +114,11 @@ def default_blueprint(*, collapse_panels: bool = False, layout: RunLayout | None
     """
     import rerun.blueprint as rrb
 
-    from .machplot import ALPHA_MACH, RUN_PLOT_HEIGHT
+    from .machplot import ALPHA_MACH, RUN_PLOT_HEIGHT, label_rows
 
     end = layout.end_time_s if layout is not None else None
     half = layout.alpha_half_deg if layout is not None else 1.5 * S.DEFAULT_ALPHA_LIMIT_DEG
-    alpha_mach = plot2d_view("alpha against Mach", ALPHA_MACH, RUN_PLOT_HEIGHT)
+    alpha_mach = plot2d_view("alpha against Mach", ALPHA_MACH, RUN_PLOT_HEIGHT, label_rows(1))
     alpha = time_plot("alpha (deg) against sim time", ["/alpha/**"], end_time_s=end, y_range=(-half, half))
     mach = time_plot("Mach", [S.MACH_TRUE, S.MACH_SENSED], end_time_s=end)
     errors = rrb.Tabs(
@@ -146,7 +148,7 @@ def overlay_blueprint(prefixes: list[str], layout: RunLayout, *, collapse_panels
     panel, Mach and sensed - true alpha of all, every run's events."""
     import rerun.blueprint as rrb
 
-    from .machplot import RUN_PLOT_HEIGHT
+    from .machplot import RUN_PLOT_HEIGHT, label_rows
     from .overlay import ALPHA_MACH_ALL, DIFFERENCES
 
     end, half = layout.end_time_s, layout.alpha_half_deg
@@ -163,7 +165,9 @@ def overlay_blueprint(prefixes: list[str], layout: RunLayout, *, collapse_panels
         end_time_s=end,
     )
     plots = rrb.Vertical(
-        plot2d_view("alpha against Mach, all runs", ALPHA_MACH_ALL, RUN_PLOT_HEIGHT),
+        plot2d_view(
+            "alpha against Mach, all runs", ALPHA_MACH_ALL, RUN_PLOT_HEIGHT, label_rows(len(prefixes))
+        ),
         alpha,
         rrb.Horizontal(mach, errors),
         row_shares=[3.2, 2.2, 1.7],

@@ -3,8 +3,9 @@
 Entities (static unless said otherwise):
 
     /campaign/alpha_mach/...                   alpha against Mach of every run with a history
-        passed/run_NNNN, failed/run_NNNN       one LineStrips2D per run, up to its parachute
-                                               command: passed translucent blue, failed red on top
+        passed, failed                         LineStrips2D: a strip per run (labelled run_NNNN),
+                                               up to its parachute command: passed translucent
+                                               blue, failed red on top
         chute                                  every run's parachute command (Mach, alpha), pass/fail
         requirements                           the parachute Mach window and the |alpha| limit
     /campaign/alpha/passed|failed/run_NNNN     alpha (deg) against sim_time, every run (send_columns)
@@ -33,6 +34,7 @@ import numpy as np
 
 from .blueprint import plot2d_view, time_plot
 from .machplot import alpha_mach_plot, log_limit
+from .plot2d import label_row_y
 from .trace import Marker, RunTrace, alpha_range_deg, trace_from_arrays
 
 CAMPAIGN = "/campaign"
@@ -70,7 +72,12 @@ def alpha_limit_of(scenario) -> float:
 
 
 def run_entity(row) -> str:
-    return f"{'passed' if row['passed'] else 'failed'}/run_{int(row['run']):04d}"
+    """A run's entity below /campaign/alpha: passed/run_NNNN or failed/run_NNNN."""
+    return f"{'passed' if row['passed'] else 'failed'}/{run_label(row)}"
+
+
+def run_label(row) -> str:
+    return f"run_{int(row['run']):04d}"
 
 
 def campaign_traces(result, alpha_limit_deg: float) -> dict[int, RunTrace]:
@@ -178,28 +185,39 @@ def write_campaign_recording(
     log_limit(rec, plot, limit)
     points = 0
     chute_xy, chute_colors = [], []
+    strips_of: dict = {"passed": ([], []), "failed": ([], [])}  # verdict -> (strips, their run labels)
     for row in rows:
         trace = traces.get(row["run"])
         if trace is None:
             continue
         keep = decimate(trace.time_s, trace.alpha_deg, decimate_bin_s) if decimate_bin_s else slice(None)
         mach, alpha = trace.mach[keep], trace.alpha_deg[keep]
-        strips = plot.strips(mach, alpha)
-        failed = not row["passed"]
-        rec.log(
-            plot.path(run_entity(row)),
-            rr.LineStrips2D(
-                strips,
-                colors=[FAILED_RGB if failed else PASSED_RGBA],
-                radii=rr.Radius.ui_points(0.9 if failed else 0.5),
-                draw_order=2.0 if failed else 1.0,
-            ),
-            static=True,
-        )
+        verdict = "passed" if row["passed"] else "failed"
+        for strip in plot.strips(mach, alpha):
+            strips_of[verdict][0].append(strip)
+            strips_of[verdict][1].append(run_label(row))
         points += int(np.size(mach))
         if row.get("chute_true_mach") is not None and trace.alpha_deg.size:
             chute_xy.append(plot.xy([row["chute_true_mach"]], [trace.alpha_deg[-1]])[0])
-            chute_colors.append(FAILED_RGB if failed else (44, 160, 44))
+            chute_colors.append(FAILED_RGB if verdict == "failed" else (44, 160, 44))
+    # one entity per verdict, one strip (or a few, where a run leaves the axes) per run, labelled
+    # with the run (shown on hover): hundreds of entities in one 2D view make the 0.41 viewer
+    # offset their depths visibly (the frame, the grid and the runs drift apart on screen)
+    for verdict, (strips, labels) in strips_of.items():
+        if strips:
+            failed = verdict == "failed"
+            rec.log(
+                plot.path(verdict),
+                rr.LineStrips2D(
+                    strips,
+                    colors=[FAILED_RGB if failed else PASSED_RGBA],
+                    radii=rr.Radius.ui_points(0.9 if failed else 0.5),
+                    labels=labels,
+                    show_labels=False,
+                    draw_order=2.0 if failed else 1.0,
+                ),
+                static=True,
+            )
     if chute_xy:
         rec.log(
             plot.path("chute"),
@@ -253,7 +271,7 @@ def _log_requirements(rec, plot, reqs) -> None:
     for mach, text in ((reqs.chute_mach_max, "max"), (reqs.chute_mach_min, "min")):
         if plot.x.lo <= mach <= plot.x.hi:
             lines += plot.strips([mach, mach], [plot.y.lo, plot.y.hi])
-            anchors.append([float(plot.xy([mach], [0.0])[0][0]), -28.0])
+            anchors.append([float(plot.xy([mach], [0.0])[0][0]), label_row_y(0)])
             labels.append(f"parachute window {text}: Mach {mach:g}")
     if lines:
         rgb = (227, 119, 194)

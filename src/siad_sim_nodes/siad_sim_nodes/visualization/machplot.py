@@ -18,11 +18,11 @@ import math
 
 import numpy as np
 
-from .plot2d import Axis, Plot2D, nice_step
+from .plot2d import Axis, Plot2D, label_row_y, nice_step
 from .trace import MARKER_ORDER, RunTrace, alpha_range_deg, mach_range
 
 ALPHA_MACH = "/alpha_mach"
-MACH_TITLE = "Mach number (decreasing: the flight goes left to right)"
+MACH_TITLE = "Mach number (decreasing)"
 HATCH_RGB = (105, 108, 112)
 RUN_PLOT_HEIGHT = 300.0
 """Height of the alpha-against-Mach rectangle (width plot2d.WIDTH): the aspect of its view."""
@@ -57,18 +57,28 @@ def alpha_mach_plot(
 
 
 def log_limit(rec, plot: Plot2D, alpha_limit_deg: float, color=(214, 39, 40)) -> None:
+    """The +-limit lines, labelled at their left end just above (below) the line, where the
+    flight is still far from the limit (the viewer draws lines over labels)."""
     import rerun as rr
 
     lo, hi = plot.x.lo, plot.x.hi
     strips = plot.strips([hi, lo], [alpha_limit_deg] * 2) + plot.strips([hi, lo], [-alpha_limit_deg] * 2)
-    text = limit_label(alpha_limit_deg)
     rec.log(
         plot.path("limit"),
-        rr.LineStrips2D(
-            strips,
+        rr.LineStrips2D(strips, colors=[color], radii=rr.Radius.ui_points(1.0)),
+        static=True,
+    )
+    text = limit_label(alpha_limit_deg)
+    labels = [f"+{text} limit", f"-{text} limit"]
+    half = 0.5 * CHAR_WIDTH * max(map(len, labels))
+    (_, y_up), (_, y_down) = plot.xy([hi, hi], [alpha_limit_deg, -alpha_limit_deg])
+    rec.log(
+        plot.path("limit/labels"),
+        rr.Points2D(
+            [[half + 4.0, y_up - 17.0], [half + 4.0, y_down + 2.0]],
+            labels=labels,
             colors=[color],
-            radii=rr.Radius.ui_points(1.0),
-            labels=[f"+{text} limit", f"-{text} limit"][: len(strips)],
+            radii=rr.Radius.ui_points(0.1),
             show_labels=True,
         ),
         static=True,
@@ -85,25 +95,31 @@ def marker_text(trace: RunTrace, kind: str, mach: float | None, prefix: str = ""
     return f"{prefix}{name}, Mach {where}" if where else f"{prefix}{name}"
 
 
-# where a marker's label goes: a fraction of the plot height from the top (labels of the
-# n-th run of an overlay one LABEL_STEP further inside), joined to the marker by a leader line
-LABEL_SLOT = {
-    "siad_deploy_command": 0.06,
-    "parachute_deploy_command": 0.06,
-    "siad_inflated": 0.80,
-    "alpha_limit_exceeded": 0.90,
+# a marker's label sits in a row of the margin above the frame (plot2d.label_row_y), joined to
+# the marker by a leader line: two rows per run (the commands, then full inflation and the
+# crossing, so that labels of nearby events do not overlap), the n-th run of an overlay two
+# rows higher
+LABEL_ROW = {
+    "siad_deploy_command": 0,
+    "parachute_deploy_command": 0,
+    "siad_inflated": 1,
+    "alpha_limit_exceeded": 1,
 }
-LABEL_STEP = 0.075
+ROWS_PER_RUN = 2
 CHAR_WIDTH = 6.8  # view units per label character at the default zoom (measured on screenshots)
 
 
+def label_rows(runs: int) -> int:
+    """Rows of labels above the frame that `runs` runs need."""
+    return ROWS_PER_RUN * max(runs, 1)
+
+
 def label_anchor(plot: Plot2D, x: float, kind: str, text: str, run_index: int = 0) -> tuple[float, float]:
-    """View position of a label's anchor: its slot, clamped so the text stays inside the plot."""
-    slot = LABEL_SLOT[kind]
-    slot = slot + run_index * LABEL_STEP if slot < 0.5 else slot - run_index * LABEL_STEP
+    """View position of a label's anchor: its row above the frame, x clamped so that the text
+    stays over the plot."""
     half = 0.5 * CHAR_WIDTH * max(len(line) for line in text.splitlines())
     x = float(np.clip(x, half, max(half, plot.width - half)))
-    return x, slot * plot.height
+    return x, label_row_y(LABEL_ROW[kind] + ROWS_PER_RUN * run_index)
 
 
 def log_run(
@@ -192,7 +208,7 @@ def log_run(
             rec.log(
                 f"{entity}/events/{kind}/leader",
                 rr.LineStrips2D(
-                    [[[px, py], [px, ly + (4.0 if ly < py else -4.0)]]],
+                    [[[px, py], [px, ly + 14.0]]],
                     colors=[(*rgb, 150)],
                     radii=rr.Radius.ui_points(0.5),
                     draw_order=draw_order + 4.0,
@@ -224,14 +240,14 @@ def log_outside_model(rec, plot: Plot2D, entity: str, from_mach: float, to_mach:
         rr.LineStrips2D(lines, colors=[HATCH_RGB], radii=rr.Radius.ui_points(0.4), draw_order=-5.0),
         static=True,
     )
-    text = "after the parachute command: outside the model"
+    text = "hatched: after the parachute command, outside the model"
     half = 0.5 * CHAR_WIDTH * len(text)
-    rec.log(  # above the frame: the hatched band is narrow and the label must not cover data
+    rec.log(  # below the frame, right of the axis title: the band is narrow, data must not cover it
         f"{entity}/label",
         rr.Points2D(
-            [[float(np.clip((x0 + x1) / 2, half, plot.width - half)), -30.0]],
+            [[plot.width - half, plot.height + 34.0]],
             labels=[text],
-            colors=[(190, 192, 196)],
+            colors=[(120, 124, 130)],
             radii=rr.Radius.ui_points(0.1),
             show_labels=True,
         ),

@@ -9,7 +9,8 @@ WIDTH x HEIGHT view units, and maps data into it (`Plot2D.xy`). Series are clipp
 rectangle, so nothing outside the axes' ranges is drawn over the labels.
 
 Label placement (measured on screenshots of the 0.41 web viewer): a point's label is drawn
-centred horizontally on the point, just below it, in the point's colour on a dark box.
+centred horizontally on the point, just below it, in the point's colour on a light grey box
+(light theme); a line strip's label sits at the middle of the strip.
 """
 
 from __future__ import annotations
@@ -21,9 +22,12 @@ import numpy as np
 
 WIDTH = 1000.0
 HEIGHT = 520.0
-GRID_RGB = (70, 74, 80)
-FRAME_RGB = (150, 155, 160)
-TICK_RGB = (200, 204, 208)
+# mid greys: they read on the viewer's light theme (white views, light label boxes) and on its
+# dark one alike
+GRID_RGB = (175, 179, 184)
+FRAME_RGB = (120, 124, 130)
+TICK_RGB = (95, 99, 105)
+LABEL_ROW_HEIGHT = 19.0  # view units between rows of labels above the frame
 
 
 @dataclass(frozen=True)
@@ -155,7 +159,7 @@ class Plot2D:
         rec.log(
             self.path("axes/y_ticks"),
             rr.Points2D(
-                np.stack([np.full(yt.shape, -26.0), (1.0 - self.y.unit(yt)) * h - 9.0], axis=1),
+                np.stack([np.full(yt.shape, -34.0), (1.0 - self.y.unit(yt)) * h - 9.0], axis=1),
                 labels=[self.y.label(v) for v in yt],
                 colors=[TICK_RGB],
                 radii=_px(0.1),
@@ -166,7 +170,7 @@ class Plot2D:
         rec.log(
             self.path("axes/titles"),
             rr.Points2D(
-                [[w / 2, h + 34.0], [40.0, -34.0]],
+                [[w / 2, h + 34.0], [-20.0, label_row_y(1)]],
                 labels=[self.x.title, self.y.title],
                 colors=[TICK_RGB],
                 radii=_px(0.1),
@@ -174,6 +178,19 @@ class Plot2D:
             ),
             static=True,
         )
+
+
+def label_row_y(row: int) -> float:
+    """View y of a label anchor in row `row` of the margin above the frame (row 0 lowest).
+
+    Labels go there, not inside the frame, because the 0.41 viewer draws lines over label
+    boxes: data crossing a label would make it unreadable."""
+    return -(20.0 + LABEL_ROW_HEIGHT * row)
+
+
+def top_margin(rows: int) -> float:
+    """The margin above the frame that holds `rows` rows of labels (view units)."""
+    return 30.0 + LABEL_ROW_HEIGHT * max(rows, 1)
 
 
 def _px(points: float):

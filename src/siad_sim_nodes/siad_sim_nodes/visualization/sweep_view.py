@@ -25,6 +25,7 @@ import numpy as np
 
 from .blueprint import _panels, plot2d_view
 from .campaign_view import decimate
+from .machplot import MACH_TITLE
 from .plot2d import Axis, Plot2D, nice_step
 from .trace import first_crossing
 
@@ -115,9 +116,7 @@ def write_sweep_recording(
                 mach_lo = 0.5 * math.floor(min(float(result.mach[-1]), 2.0) / 0.5)
                 plots[siad] = Plot2D(
                     f"{SWEEP}/{siad}/alpha_mach",
-                    Axis(
-                        mach_lo, 6.0, 0.5, "Mach number (decreasing: the flight goes left to right)", True, 1
-                    ),
+                    Axis(mach_lo, 6.0, 0.5, MACH_TITLE, reversed=True, decimals=1),
                     Axis(-half, half, nice_step(2 * half, 6), "alpha (deg)"),
                     height=PLOT_HEIGHT,
                 )
