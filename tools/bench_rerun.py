@@ -8,9 +8,11 @@ copes with it. It measures; it asserts nothing.
 Variants, all from one in-process campaign of scenarios/nominal_iso_noise.yaml with histories:
     rec.log per sample   alpha against time logged row by row (rr.set_time + rr.Scalars), every
                          sample; alpha against Mach as one LineStrips2D per run, every sample
-    send_columns         the same data, alpha against time as one send_columns call per run
+    send_columns         every sample, alpha against time as one send_columns call per series
+                         (band, median, failed runs)
     send_columns+decim.  what `campaign --rerun` writes: per 0.05 s bin the first sample and
-                         alpha's minimum and maximum
+                         alpha's minimum and maximum; alpha against time as the passed runs'
+                         min / max band and median plus each failed run
     2D only              decimated, without the alpha-against-time view
 --browser serves each file to headless Chromium (tools/screenshot_rerun.py) and reports the time
 until both plots are drawn, and the time a mouse-wheel zoom on the time plot takes to show.
@@ -73,11 +75,22 @@ def write_per_row(result, path: Path) -> float:
     return time.perf_counter() - started
 
 
-def browser_check(path: Path, timeout: float = 240.0) -> dict:
-    """Seconds until both plots of the campaign view are drawn, and until a wheel zoom shows."""
+def browser_check(path: Path, areas=None, timeout: float = 240.0) -> dict:
+    """Seconds until both plots of the campaign view are drawn, until a wheel zoom shows, and
+    how many screenshots the page failed to answer within 30 s (a busy viewer)."""
     import screenshot_rerun as shot
 
     from siad_sim_nodes.visualization.replay import WebViewerServer
+
+    unanswered = 0
+
+    def screenshot(browser):
+        nonlocal unanswered
+        try:
+            return browser.screenshot()
+        except shot.ScreenshotError:
+            unanswered += 1
+            return None
 
     with WebViewerServer(web_port=shot.free_port(), grpc_port=shot.free_port(), files=[path]) as server:
         with shot.HeadlessChromium(shot.chromium_path()) as browser:
@@ -86,13 +99,14 @@ def browser_check(path: Path, timeout: float = 240.0) -> dict:
             drawn = None
             while time.monotonic() - started < timeout:
                 browser.pump(1.0)
-                stats = shot.view_stats(browser.screenshot(), "campaign")
-                if stats["drawn"]:
+                png = screenshot(browser)
+                if png is not None and shot.view_stats(png, "campaign", areas)["drawn"]:
                     drawn = time.monotonic() - started
                     break
+            result = {"drawn_s": drawn, "wheel_zoom_shown_s": None, "unanswered_screenshots": unanswered}
             if drawn is None:
-                return {"drawn_s": None}
-            before = browser.screenshot()
+                return result
+            before = screenshot(browser)
             x, y = shot.VIEWS["campaign"]["time_plot_centre"]
             wheel = time.monotonic()
             browser.send(
@@ -100,13 +114,14 @@ def browser_check(path: Path, timeout: float = 240.0) -> dict:
                 {"type": "mouseWheel", "x": x, "y": y, "deltaX": 0, "deltaY": -600},
                 session=browser.session,
             )
-            zoomed = None
             while time.monotonic() - wheel < 60.0:
                 browser.pump(0.2)
-                if browser.screenshot() != before:
-                    zoomed = time.monotonic() - wheel
+                png = screenshot(browser)
+                if png is not None and png != before:
+                    result["wheel_zoom_shown_s"] = time.monotonic() - wheel
                     break
-            return {"drawn_s": drawn, "wheel_zoom_shown_s": zoomed}
+            result["unanswered_screenshots"] = unanswered
+            return result
 
 
 def main(argv=None) -> int:
@@ -115,6 +130,10 @@ def main(argv=None) -> int:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--browser", action="store_true", help="also open each file in headless Chromium")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument(
+        "--no-per-row", action="store_true", help="skip the per-row variant (slow to write and to open)"
+    )
+    parser.add_argument("--keep", type=Path, default=None, help="keep the .rrd files in this folder")
     args = parser.parse_args(argv)
     from siad_sim_nodes.visualization.campaign_view import write_campaign_recording
 
@@ -122,9 +141,13 @@ def main(argv=None) -> int:
     samples = sum(len(h["time_s"]) for h in result.histories.values())
     out = {"runs": args.runs, "campaign_s": campaign_s, "history_samples": samples, "load": os.getloadavg()}
     with tempfile.TemporaryDirectory(prefix="siad-bench-rrd-") as tmp:
+        if args.keep is not None:
+            args.keep.mkdir(parents=True, exist_ok=True)
+            tmp = str(args.keep)
         files = {}
-        path = Path(tmp) / "per_row.rrd"
-        files["rec.log per sample"] = (path, write_per_row(result, path))
+        if not args.no_per_row:
+            path = Path(tmp) / "per_row.rrd"
+            files["rec.log per sample"] = (path, write_per_row(result, path))
         for name, kwargs in (
             ("send_columns", {"decimate_bin_s": None}),
             ("send_columns+decimation", {}),
@@ -137,7 +160,8 @@ def main(argv=None) -> int:
         for name, (path, seconds) in files.items():
             entry = {"write_s": seconds, "size_bytes": path.stat().st_size}
             if args.browser:
-                entry.update(browser_check(path))
+                areas = ["alpha against Mach", "histograms"] if name.startswith("2D only") else None
+                entry.update(browser_check(path, areas))
             out["variants"][name] = entry
     if args.json:
         print(json.dumps(out))
@@ -150,8 +174,9 @@ def main(argv=None) -> int:
         line = f"  {name:26s} {entry['size_bytes'] / 1e6:8.2f} MB  written in {entry['write_s']:7.2f} s"
         if "drawn_s" in entry:
             drawn, zoom = entry.get("drawn_s"), entry.get("wheel_zoom_shown_s")
-            line += f"  drawn after {drawn if drawn is None else f'{drawn:.1f}'} s"
-            line += f", wheel zoom shown after {zoom if zoom is None else f'{zoom:.1f}'} s"
+            line += f"  drawn after {'never' if drawn is None else f'{drawn:.1f} s'}"
+            line += f", wheel zoom shown after {'never' if zoom is None else f'{zoom:.1f} s'}"
+            line += f", {entry['unanswered_screenshots']} screenshot(s) unanswered for 30 s"
         print(line)
     return 0
 

@@ -113,7 +113,7 @@ VIEWS = {
         "out": DOCS / "rerun_campaign.png",
         "areas": {
             "alpha against Mach": ((0.0, 0.04, 0.68, 0.61), {"blue": 5000, "red": 2500, "green": 500}),
-            "alpha against time": ((0.0, 0.63, 0.68, 0.97), {"blue": 4000, "red": 500}),
+            "alpha against time": ((0.0, 0.63, 0.68, 0.97), {"blue": 600, "red": 800}),
             "histograms": ((0.69, 0.37, 1.0, 0.97), {"green": 3000}),
         },
         "plot": "/campaign/alpha_mach",
@@ -354,13 +354,16 @@ def colour_counts(region) -> dict:
     return {name: int(test(r, g, b).sum()) for name, test in COLOUR_CLASSES.items()}
 
 
-def view_stats(png: bytes, view: str) -> dict:
-    """Every plot area of VIEWS[view]: contrast and pixels of its colour classes; drawn if all
-    reach their minimum (set at about a third of what a drawn view shows here)."""
+def view_stats(png: bytes, view: str, areas_wanted=None) -> dict:
+    """Every plot area of VIEWS[view] (or those named in areas_wanted): contrast and pixels of
+    its colour classes; drawn if all reach their minimum (set at about a third of what a drawn
+    view shows here)."""
     image = _image(png)
     h, w, _ = image.shape
     areas = {}
     for name, ((left, top, right, bottom), wanted) in VIEWS[view]["areas"].items():
+        if areas_wanted is not None and name not in areas_wanted:
+            continue
         region = image[int(top * h) : int(bottom * h), int(left * w) : int(right * w)]
         counts = colour_counts(region)
         std = float(region.mean(axis=2).std())
@@ -561,11 +564,10 @@ def recording_labels(rrd: Path, plot: str) -> tuple[list[str], list[str], list[t
         if entity.endswith("/events/alpha_limit_exceeded/label"):
             text = static(entity, "Points2D:labels")[0]
             wanted.append((text, rgb(static(entity, "Points2D:colors")[0])))
-    if not wanted:
-        wanted = [
-            (f"{text}", rgb(static(f"{plot}/limit", "LineStrips2D:colors")[0]))
-            for text in (static(f"{plot}/limit", "LineStrips2D:labels") or [])[:1]
-        ]
+    if not wanted:  # no marker labels (a campaign): the requirement and limit labels
+        for entity in (f"{plot}/requirements/labels", f"{plot}/limit/labels"):
+            texts, colours = static(entity, "Points2D:labels") or [], static(entity, "Points2D:colors") or []
+            wanted += [(text, rgb(colours[min(i, len(colours) - 1)])) for i, text in enumerate(texts[:1])]
     return ticks[0], ticks[1], wanted
 
 

@@ -343,10 +343,11 @@ def test_campaign_recording_holds_every_run(tmp_path):
     }
     assert len(labels["passed"] | labels["failed"]) == 8 and not labels["passed"] & labels["failed"]
     assert sorted(int(label.rsplit("_", 1)[1]) for label in labels["failed"]) == summary["failed_runs"]
-    series = [
-        e for e in found if e.startswith("/campaign/alpha/passed/") or e.startswith("/campaign/alpha/failed/")
-    ]
-    assert len(series) == 8
+    # alpha against time: the passed runs as one band and one median, every failed run alone
+    failed_series = sorted(e for e in found if e.startswith("/campaign/alpha/failed/"))
+    assert [e.rsplit("/", 1)[1] for e in failed_series] == sorted(labels["failed"])
+    assert {"/campaign/alpha/passed_band", "/campaign/alpha/passed_median"} <= found
+    assert not any(e.startswith("/campaign/alpha/passed/") for e in found)
     # the histogram counts every run that commanded the parachute, split by verdict
     good = static_column(out, "/campaign/chute_mach/passed", "BarChart:values")
     bad = static_column(out, "/campaign/chute_mach/failed", "BarChart:values")

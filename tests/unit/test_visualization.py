@@ -146,6 +146,24 @@ def test_histogram_splits_pass_and_fail():
     assert good.tolist() == [1, 1, 0, 0, 0, 0] and bad.tolist() == [1, 0, 0, 0, 0, 1]  # 2.3 in the last bin
 
 
+def test_passed_band_is_min_median_max_over_the_runs_still_flying():
+    from siad_sim_nodes.visualization.campaign_view import passed_band
+
+    dt = 0.01
+    # three passed runs ending (parachute) at steps 2, 3 and 4; one failed run that must not count
+    runs = {
+        i: trace_from_arrays(f"r{i}", np.arange(n) * dt, np.full(n, 3.0), np.arange(n) * (i + 1.0))
+        for i, n in enumerate((3, 4, 5, 6))
+    }
+    rows = [{"run": i, "passed": i < 3} for i in runs]
+    t, lo, mid, hi = passed_band(runs, rows, dt)
+    np.testing.assert_allclose(t, [0.0, 0.01, 0.02, 0.03, 0.04], atol=TOL)
+    # step 1: alphas 1, 2, 3; step 3: runs 1 and 2 only (6, 9); step 4: run 2 only (12)
+    np.testing.assert_array_equal(lo, [0, 1, 2, 6, 12])
+    np.testing.assert_array_equal(mid, [0, 2, 4, 7.5, 12])
+    np.testing.assert_array_equal(hi, [0, 3, 6, 9, 12])
+
+
 def test_campaign_engine_keeps_a_history_only_when_asked():
     from siad_sim_nodes.campaign import load_scenario
     from siad_sim_nodes.campaign.engine import HISTORY_KEYS, simulate, simulate_with_history

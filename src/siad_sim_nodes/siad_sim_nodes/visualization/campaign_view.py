@@ -8,7 +8,9 @@ Entities (static unless said otherwise):
                                                blue, failed red on top
         chute                                  every run's parachute command (Mach, alpha), pass/fail
         requirements                           the parachute Mach window and the |alpha| limit
-    /campaign/alpha/passed|failed/run_NNNN     alpha (deg) against sim_time, every run (send_columns)
+    /campaign/alpha/passed_band, passed_median alpha (deg) against sim_time: min/max and median over
+                                               the passed runs, step by step (one series each)
+    /campaign/alpha/failed/run_NNNN            alpha (deg) against sim_time of every failed run
     /campaign/chute_mach/passed|failed         BarChart: true Mach at the parachute command
     /campaign/chute_alpha/passed|failed        BarChart: |alpha_true| at the parachute command
     /campaign/summary                          TextDocument: counts, failures by requirement,
@@ -40,6 +42,8 @@ from .trace import Marker, RunTrace, alpha_range_deg, trace_from_arrays
 CAMPAIGN = "/campaign"
 ALPHA_MACH = f"{CAMPAIGN}/alpha_mach"
 ALPHA_TIME = f"{CAMPAIGN}/alpha"
+PASSED_BAND = f"{ALPHA_TIME}/passed_band"
+PASSED_MEDIAN = f"{ALPHA_TIME}/passed_median"
 CHUTE_MACH = f"{CAMPAIGN}/chute_mach"
 CHUTE_ALPHA = f"{CAMPAIGN}/chute_alpha"
 SUMMARY = f"{CAMPAIGN}/summary"
@@ -62,6 +66,12 @@ class CampaignRecording:
     points: int  # alpha samples logged (alpha against Mach and against time)
     write_time_s: float
     size_bytes: int | None
+
+
+def _dt(scenario) -> float:
+    """The scenario's step (CaseConfig.dt), s; 0.01 if not given."""
+    value = getattr(getattr(getattr(scenario, "base", None), "case", None), "dt", None)
+    return float(value) if value else 0.01
 
 
 def alpha_limit_of(scenario) -> float:
@@ -159,7 +169,8 @@ def write_campaign_recording(
 ) -> CampaignRecording:
     """Write the campaign's recording to rrd_path (and/or extra Rerun sinks); see the module doc.
 
-    decimate_bin_s: None logs every sample. time_series: also alpha against sim_time per run.
+    decimate_bin_s: None logs every sample. time_series: also alpha against sim_time (passed
+    runs as a band, failed runs one by one).
     """
     import rerun as rr
 
@@ -233,7 +244,7 @@ def write_campaign_recording(
     )
     rec.flush(timeout_sec=120.0)  # static first: the chunk order never depends on timing
     if time_series:
-        points += _log_time_series(rec, rows, traces, limit, decimate_bin_s)
+        points += _log_time_series(rec, rows, traces, limit, decimate_bin_s, _dt(scenario))
     rec.flush(timeout_sec=120.0)
     rec.disconnect()
     wall = time.perf_counter() - started
@@ -320,49 +331,80 @@ def _log_histograms(rec, rows, reqs) -> None:
         )
 
 
-def _log_time_series(rec, rows, traces, limit, decimate_bin_s) -> int:
+def passed_band(traces, rows, dt: float):
+    """(time s, min, median, max of alpha deg) over the passed runs, step by step: at each step
+    over the runs still before their parachute command. Steps are t / dt rounded (every run of a
+    campaign has the same dt)."""
+    columns = [traces[r["run"]] for r in rows if r["passed"] and r["run"] in traces]
+    columns = [tr for tr in columns if tr.time_s.size]
+    if not columns:
+        return None
+    steps = max(int(round(tr.time_s[-1] / dt)) for tr in columns) + 1
+    grid = np.full((len(columns), steps), np.nan)
+    for i, tr in enumerate(columns):
+        grid[i, np.round(tr.time_s / dt).astype(np.int64)] = tr.alpha_deg
+    have = np.isfinite(grid).any(axis=0)
+    with np.errstate(all="ignore"):
+        lo, mid, hi = np.nanmin(grid, axis=0), np.nanmedian(grid, axis=0), np.nanmax(grid, axis=0)
+    t = np.arange(steps) * dt
+    return t[have], lo[have], mid[have], hi[have]
+
+
+def _send(rec, entity, t, values, partition: int | None = None) -> None:
+    import rerun as rr
+
+    columns = rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64).ravel())
+    if partition:
+        columns = columns.partition([partition] * len(t))
+    times = np.round(np.asarray(t) * 1e9).astype(np.int64).astype("timedelta64[ns]")
+    rec.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, duration=times)], columns=columns)
+
+
+def _log_time_series(rec, rows, traces, limit, decimate_bin_s, dt: float) -> int:
+    """Alpha against sim time: the passed runs as their min-max band and median (one series
+    each, however many runs), every failed run on its own (send_columns, one call a series)."""
     import rerun as rr
 
     points = 0
+    band = passed_band(traces, rows, dt)
+    if band is not None:
+        t, lo, mid, hi = band
+        keep = (
+            np.union1d(decimate(t, hi, decimate_bin_s), decimate(t, lo, decimate_bin_s))
+            if decimate_bin_s
+            else slice(None)
+        )
+        rec.log(
+            PASSED_BAND,
+            rr.SeriesLines(names=["passed runs: min / max"] * 2, colors=[PASSED_RGBA] * 2, widths=[1.0] * 2),
+            static=True,
+        )
+        _send(rec, PASSED_BAND, t[keep], np.stack([hi[keep], lo[keep]], axis=1), partition=2)
+        rec.log(
+            PASSED_MEDIAN,
+            rr.SeriesLines(names="passed runs: median", colors=[(31, 119, 180)], widths=2.0),
+            static=True,
+        )
+        _send(rec, PASSED_MEDIAN, t[keep], mid[keep])
+        points += 3 * int(np.size(t[keep]))
     for row in rows:
         trace = traces.get(row["run"])
-        if trace is None or trace.time_s.size == 0:
+        if row["passed"] or trace is None or trace.time_s.size == 0:
             continue
         entity = f"{ALPHA_TIME}/{run_entity(row)}"
-        failed = not row["passed"]
         rec.log(
             entity,
-            rr.SeriesLines(
-                names=f"run {row['run']}",
-                colors=[FAILED_RGB if failed else PASSED_RGBA],
-                widths=1.5 if failed else 1.0,
-            ),
+            rr.SeriesLines(names=f"failed: run {row['run']}", colors=[FAILED_RGB], widths=1.5),
             static=True,
         )
         keep = decimate(trace.time_s, trace.alpha_deg, decimate_bin_s) if decimate_bin_s else slice(None)
-        t, a = trace.time_s[keep], trace.alpha_deg[keep]
-        rec.send_columns(
-            entity,
-            indexes=[
-                rr.TimeColumn(TIMELINE, duration=np.round(t * 1e9).astype(np.int64).astype("timedelta64[ns]"))
-            ],
-            columns=rr.Scalars.columns(scalars=a),
-        )
-        points += int(t.size)
-    if points:
-        rec.log(
-            f"{ALPHA_TIME}/limit",
-            rr.SeriesLines(names=["\u00b1limit"] * 2, colors=[FAILED_RGB] * 2),
-            static=True,
-        )
-        end = max(tr.time_s[-1] for tr in traces.values() if tr.time_s.size)
-        rec.send_columns(
-            f"{ALPHA_TIME}/limit",
-            indexes=[
-                rr.TimeColumn(TIMELINE, duration=np.asarray([0, round(end * 1e9)]).astype("timedelta64[ns]"))
-            ],
-            columns=rr.Scalars.columns(scalars=[limit, -limit, limit, -limit]).partition([2, 2]),
-        )
+        _send(rec, entity, trace.time_s[keep], trace.alpha_deg[keep])
+        points += int(np.size(trace.time_s[keep]))
+    ends = [tr.time_s[-1] for tr in traces.values() if tr.time_s.size]
+    if ends:
+        limit_entity = f"{ALPHA_TIME}/limit"
+        rec.log(limit_entity, rr.SeriesLines(names=["\u00b1limit"] * 2, colors=[FAILED_RGB] * 2), static=True)
+        _send(rec, limit_entity, [0.0, max(ends)], [limit, -limit, limit, -limit], partition=2)
     return points
 
 
@@ -411,11 +453,10 @@ def campaign_blueprint(traces, limit, rows, *, collapse_panels: bool = False):
     end = max((tr.time_s[-1] for tr in traces.values() if tr.time_s.size), default=1.0)
     half = alpha_range_deg(list(traces.values()), limit)
     alpha_time = time_plot(
-        "alpha (deg) against sim time, every run",
+        "alpha (deg) against sim time: passed runs' min / max and median, failed runs in red",
         [f"{ALPHA_TIME}/**"],
         end_time_s=end,
         y_range=(-half, half),
-        legend=False,
     )
     plots = rrb.Vertical(
         plot2d_view(
