@@ -112,7 +112,7 @@ VIEWS = {
     "campaign": {
         "out": DOCS / "rerun_campaign.png",
         "areas": {
-            "alpha against Mach": ((0.0, 0.04, 0.68, 0.61), {"blue": 5000, "red": 2500, "green": 500}),
+            "alpha against Mach": ((0.0, 0.04, 0.68, 0.61), {"blue": 3000, "red": 1500, "green": 150}),
             "alpha against time": ((0.0, 0.63, 0.68, 0.97), {"blue": 600, "red": 800}),
             "histograms": ((0.69, 0.37, 1.0, 0.97), {"green": 3000}),
         },

@@ -349,7 +349,6 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-@pytest.mark.slow
 def test_web_server_dies_with_replay_killed_by_sigkill(tmp_path):
     """Reliability issue: SIGKILL of `replay --web` left `rerun --serve-web` listening. The
     server now has PR_SET_PDEATHSIG(SIGKILL): it dies with its parent, and its ports close."""

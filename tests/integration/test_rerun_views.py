@@ -315,7 +315,6 @@ def test_rerun_outputs_must_be_rrd_files(argv, runs, tmp_path):
 # --- campaigns and sweeps ------------------------------------------------------------------------
 
 
-@pytest.mark.slow
 def test_campaign_recording_holds_every_run(tmp_path):
     out, report = tmp_path / "campaign.rrd", tmp_path / "report"
     done = run_cli(

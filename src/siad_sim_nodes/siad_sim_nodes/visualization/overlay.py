@@ -176,9 +176,10 @@ class Overlay:
 
     def _against(self, base, other, base_t, base_a, logger) -> list[str]:
         out = []
-        if base.mach_alpha_10 is not None and other.mach_alpha_10 is not None:
-            out.append(f"dM_alpha=10 = {other.mach_alpha_10 - base.mach_alpha_10:+.3f}")
-        elif (base.mach_alpha_10 is None) != (other.mach_alpha_10 is None):
+        m_base, m_other = _in_model(base), _in_model(other)  # a crossing after the parachute: none
+        if m_base is not None and m_other is not None:
+            out.append(f"dM_alpha=10 = {m_other - m_base:+.3f}")
+        elif (m_base is None) != (m_other is None):
             out.append(f"M_alpha=10 {_mach_alpha_10(other)} vs {_mach_alpha_10(base)}")
         for kind, title in (("siad_deploy_command", "SIAD"), ("parachute_deploy_command", "parachute")):
             a, b = base.marker(kind), other.marker(kind)
@@ -194,6 +195,11 @@ class Overlay:
             if d.size:
                 out.append(f"max abs(d alpha) = {float(d.max()):.3g} deg over {common.size} common steps")
         return out or ["no difference found"]
+
+
+def _in_model(trace) -> float | None:
+    """M_alpha=10 if the crossing came before the parachute command, else None."""
+    return None if trace.mach_alpha_10 is None or trace.limit_after_model_end else trace.mach_alpha_10
 
 
 def _mach_alpha_10(trace) -> str:
