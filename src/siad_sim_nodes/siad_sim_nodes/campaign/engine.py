@@ -28,6 +28,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
+
 from ..config import schema
 from ..config.scenario import RunSpec, Scenario
 from ..core.sensors import AirDataSensor
@@ -72,6 +74,9 @@ class RunObservation:
     mach_alpha_10: true Mach at which |alpha| first reached the alpha limit
     (CaseConfig.alpha_limit_deg), if that happened at or before end_time
     (the graph: its ALPHA_LIMIT_EXCEEDED event, if sim_time <= end_time).
+    history: None, or the run's truth at every step up to end_step (for `campaign --rerun`):
+    numpy float64 arrays under "time_s" (s), "mach" (1), "alpha_deg" (deg) and
+    "alpha_envelope_deg" (deg), all of one length.
     """
 
     commands: list = field(default_factory=list)  # CommandRecord, in issue order
@@ -89,6 +94,11 @@ class RunObservation:
     max_abs_alpha_deg: float | None = None
     model_range_exceeded: str = ""
     model_range_first_time_s: float | None = None
+    # the truth of every step (HISTORY_KEYS arrays), when simulate(history=True)
+    history: dict | None = None
+
+
+HISTORY_KEYS = ("time_s", "mach", "alpha_deg", "alpha_envelope_deg")
 
 
 def plugin_host(spec: RunSpec, tick_timeout_s: float | None = None) -> PluginHost:
@@ -114,17 +124,23 @@ def plugin_host(spec: RunSpec, tick_timeout_s: float | None = None) -> PluginHos
     )
 
 
-def simulate(spec: RunSpec, settings: dict | None = None) -> RunObservation:
+def simulate(spec: RunSpec, settings: dict | None = None, history: bool = False) -> RunObservation:
     """The default engine: one run in-process (see the module docstring). SETTINGS: run.*
-    values (the plug-in's tick budget run.fsw_tick_timeout_s)."""
+    values (the plug-in's tick budget run.fsw_tick_timeout_s).
+
+    history: also keep the truth of every step in RunObservation.history (opt-in: ~67 kB a run).
+    """
     sim = StepSimulation(spec.case)
     sensor = AirDataSensor(spec.sensors)
     host = plugin_host(spec, (settings or {}).get("run.fsw_tick_timeout_s"))
     observation = RunObservation()
     end_reason = None
+    samples: list | None = [] if history else None
     try:
         truth = sim.truth
         while True:
+            if samples is not None:
+                samples.append((truth.time, truth.mach, truth.alpha / DEG, truth.alpha_envelope / DEG))
             sample = sensor.sample(truth.step, truth.time, truth.mach, truth.alpha)
             if sample is not None:
                 host.deliver(
@@ -177,7 +193,15 @@ def simulate(spec: RunSpec, settings: dict | None = None) -> RunObservation:
     observation.max_abs_alpha_deg = sim.range_monitor.max_abs_alpha_deg
     observation.model_range_exceeded = " ".join(r["name"] for r in left)
     observation.model_range_first_time_s = min((r["first_time_s"] for r in left), default=None)
+    if samples is not None:
+        columns = np.asarray(samples, dtype=np.float64).reshape(-1, len(HISTORY_KEYS)).T
+        observation.history = dict(zip(HISTORY_KEYS, columns))
     return observation
+
+
+def simulate_with_history(spec: RunSpec) -> RunObservation:
+    """simulate(spec, history=True): a picklable runner for run_campaign's process pool."""
+    return simulate(spec, history=True)
 
 
 def observation_from_records(
@@ -340,6 +364,7 @@ class CampaignResult:
     engine: str
     jobs: int
     wall_time_s: float
+    histories: dict = field(default_factory=dict)  # run index -> RunObservation.history, where given
 
     @property
     def runs(self) -> int:
@@ -396,7 +421,8 @@ def run_campaign(
                     progress(done, runs)
     wall = time.perf_counter() - started
     rows = [evaluate(spec, observations[spec.index], scenario.requirements) for spec in specs]
-    return CampaignResult(scenario, rows, engine, jobs, wall)
+    histories = {i: o.history for i, o in observations.items() if o.history is not None}
+    return CampaignResult(scenario, rows, engine, jobs, wall, histories)
 
 
 def default_jobs() -> int:

@@ -12,8 +12,9 @@ cli.main prints as one line with exit status 2.
 - `siad-sim play BAG [--topics T,...] [--rate X] [--wait S] [--ros-domain ID]`: republish onto
   ROS with sim time, in a domain it holds the lock of (graph.domains), so never into a running
   siad-sim run; works from .venv/bin/siad-sim (it re-executes itself in the ROS environment).
-- `siad-sim compare RUN_A RUN_B [--json]`: differences in events and alpha history; exit 0 when
-  equal within tolerance, 1 when not.
+- `siad-sim compare RUN_A RUN_B [--json] [--rerun OUT.rrd]`: differences in events and alpha
+  history; exit 0 when equal within tolerance, 1 when not. --rerun also writes both runs
+  overlaid in one Rerun recording, with these differences in its text panel.
 
 play and compare verify every chunk before they start. Output into a pipe that closes early
 (`bag info BAG | head -1`) ends quietly with the command's own exit status.
@@ -91,6 +92,12 @@ def add_commands(sub) -> None:
     compare.add_argument("run_a", metavar="RUN_A", help="recording or run folder")
     compare.add_argument("run_b", metavar="RUN_B", help="recording or run folder")
     compare.add_argument("--json", action="store_true", help="print one JSON object")
+    compare.add_argument(
+        "--rerun",
+        metavar="OUT.rrd",
+        default=None,
+        help="also write both runs overlaid in one Rerun recording, with these differences",
+    )
     compare.set_defaults(handler=cmd_compare)
 
 
@@ -282,7 +289,15 @@ def cmd_play(args) -> int:
 def cmd_compare(args) -> int:
     from ..recording.compare import compare_runs
 
+    if args.rerun is not None:
+        from ..visualization.replay import check_rrd_output
+
+        check_rrd_output(args.rerun, "--rerun")
     result = compare_runs(args.run_a, args.run_b)
+    if args.rerun is not None:
+        from ..visualization.replay import replay_bags
+
+        replay_bags([args.run_a, args.run_b], rrd_path=args.rerun, notes=result.lines())
     with _stdout_may_close():
         if args.json:
             print(json.dumps(result.as_dict(), allow_nan=False))

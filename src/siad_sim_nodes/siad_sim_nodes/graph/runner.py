@@ -15,6 +15,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from ..campaign.engine import RunObservation, observation_from_records
 from ..interface import layouts, topics
 
@@ -36,6 +38,18 @@ def truth_by_step(bag_dir: Path):
             step, alpha, envelope = values
             pitch[step] = (alpha, envelope)
     return {k: (mach[k], *pitch[k]) for k in mach if k in pitch}
+
+
+def history_of(truth: dict, end_step: int, dt: float) -> dict:
+    """RunObservation.history (campaign.engine.HISTORY_KEYS) from truth_by_step, steps 0..end_step."""
+    steps = np.array(sorted(k for k in truth if k <= end_step), dtype=np.int64)
+    rows = np.array([truth[k] for k in steps], dtype=np.float64).reshape(-1, 3)
+    return {
+        "time_s": steps * dt,
+        "mach": rows[:, 0],
+        "alpha_deg": np.degrees(rows[:, 1]),
+        "alpha_envelope_deg": np.degrees(rows[:, 2]),
+    }
 
 
 def run_campaign_case(spec, keep_dir: str | None = None, settings: dict | None = None) -> RunObservation:
@@ -78,7 +92,7 @@ def run_campaign_case(spec, keep_dir: str | None = None, settings: dict | None =
             for r in summary["model_ranges"] or []
             if r["exceeded"] and r["first_time_s"] <= end_time + 1e-12
         ]
-        return observation_from_records(
+        observation = observation_from_records(
             stats["commands"],
             stats["history"],
             stats["faults"],
@@ -92,6 +106,8 @@ def run_campaign_case(spec, keep_dir: str | None = None, settings: dict | None =
             model_range_exceeded=" ".join(r["name"] for r in left),
             model_range_first_time_s=min((r["first_time_s"] for r in left), default=None),
         )
+        observation.history = history_of(truth, end_step, spec.case.dt)
+        return observation
     finally:
         if not keep_dir:
             shutil.rmtree(tmp, ignore_errors=True)
