@@ -73,6 +73,8 @@ FAULTS = {
     "wrong_qos": ["team_bad's publisher on /deploy/command is BEST_EFFORT", "requires RELIABLE"],
 }
 
+STARTUP_FAULTS = {"wrong_qos"}  # the start gate refuses these before step 0
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", list(FAULTS))
@@ -84,7 +86,10 @@ def test_a_fault_of_the_team_s_software_is_named_and_leaves_a_readable_recording
     assert all(w in summary["fault"] for w in FAULTS[mode]), summary["fault"]
     assert summary["recording_error"] is None
     bag = open_bag(tmp_path / mode / "bag", verify=True)
-    assert bag.message_count > 0
+    if mode in STARTUP_FAULTS:  # refused at start-up, before step 0: the recording is empty
+        assert bag.message_count == 0 and summary["timing"]["lockstep_s"] is None
+    else:
+        assert bag.message_count > 0
 
 
 @pytest.mark.slow

@@ -579,17 +579,16 @@ class Run:
             quick = fault is not None  # a fault or an interrupt: end within about a second
             self.kill_stopped()  # a frozen process answers no signal
             self.signal(sim, signal.SIGUSR1)  # phase 1: write stats, keep serving the recorder
-            published = self.published_counts(self.wait_for_stats(stats_dir, sim, 0.3 if quick else 3.0))
-            if self.fsw_socket is not None:  # counted by the supervisor, an independent subscriber
-                for topic, n in self.fsw_socket.published().items():
-                    published[topic] = published.get(topic, 0) + n
-            if self.supervisor.gate_published:
-                published[topics.STEP_ACK] = (
-                    published.get(topics.STEP_ACK, 0) + self.supervisor.gate_published
-                )
+            published = self.all_published(self.wait_for_stats(stats_dir, sim, 0.3 if quick else 3.0))
             self.wait_for_recorder(published, timeout=0.5 if quick else 20.0)
             self.stop(sim + team, {"fsw": signal.SIGINT}, signal.SIGUSR2, grace=1.0 if quick else 5.0)
             self.kill_stopped()
+            # A node may still have published between its phase-1 stats and its exit (paced mode:
+            # the last step's acknowledgements race the end): count again from the final stats.
+            final = self.all_published(stats_dir)
+            if final != published:
+                self.wait_for_recorder(final, timeout=0.5 if quick else 5.0)
+                published = final
             self.stop(
                 [c for c in self.children if c.name in ("recorder", "rerun_bridge")],
                 {},
@@ -692,6 +691,17 @@ class Run:
         else:
             how = f"exited with status {status}"
         return f"process '{child.name}' ({nodes}) {how}: {tail}".rstrip(": ")
+
+    def all_published(self, stats_dir: Path) -> dict:
+        """Messages per topic: the nodes' stats, the team's node as counted by the supervisor
+        (an independent subscriber), and the supervisor's own start gate."""
+        published = self.published_counts(stats_dir)
+        if self.fsw_socket is not None:
+            for topic, n in self.fsw_socket.published().items():
+                published[topic] = published.get(topic, 0) + n
+        if self.supervisor.gate_published:
+            published[topics.STEP_ACK] = published.get(topics.STEP_ACK, 0) + self.supervisor.gate_published
+        return published
 
     def published_counts(self, stats_dir: Path) -> dict:
         counts: dict = {}
