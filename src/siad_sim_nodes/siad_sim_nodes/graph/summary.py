@@ -64,6 +64,13 @@ def build_summary(
     except Exception as exc:  # a faulted run may leave an unfinished bag; report, don't fail
         recording_error = f"{type(exc).__name__}: {exc}"
 
+    if alpha_t is not None:
+        # alpha is NaN from the step the parachute command reaches the vehicle (outside the
+        # pitch model): an event at the command's time takes the last computed alpha, at most
+        # one step earlier, rather than NaN
+        computed = np.isfinite(alpha_v)
+        alpha_t, alpha_v = alpha_t[computed], alpha_v[computed]
+
     def true_alpha_deg(t):
         if alpha_t is None or not len(alpha_t):
             return None
