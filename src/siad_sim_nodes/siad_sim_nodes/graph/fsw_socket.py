@@ -176,6 +176,32 @@ class FswSocket:
         if problems:
             raise FlightSoftwareError(f"flight software contract: {problems[0]}")
 
+    def wait_until_recorded(self, spin, deadline: float, alive, supervisor) -> None:
+        """Until the recorder is matched with every publisher of the flight software's topics.
+
+        Discovery is pairwise: the supervisor seeing the team's node says nothing about the
+        recorder, and a publisher the recorder has not matched yet loses its messages to the
+        recording (measured before this wait: 347 of 451 /deploy/status messages of a team's
+        node missing, and a 20 s wait for them at the end)."""
+        owed = [t for t in (*contract.OWN_TOPICS, topics.STEP_ACK) if t in topics.TYPES]
+        while True:
+            alive()
+            # every publisher the supervisor's graph shows, but the supervisor's own start gate
+            publishers = {
+                t: sum(1 for i in self.node.get_publishers_info_by_topic(t) if i.node_name != "siad_supervisor")
+                for t in owed
+            }
+            matched = supervisor.recorder_publishers
+            short = [t for t in owed if matched.get(t, 0) < publishers[t]]
+            if not short:
+                return
+            if time.monotonic() >= deadline:
+                raise FlightSoftwareError(
+                    f"the recorder did not discover {self.name}'s publishers on {', '.join(short)} in "
+                    "time; check that the node runs in the run's ROS domain on this host"
+                )
+            spin(0.05)
+
     def watch(self) -> str | None:
         """A fault description if the graph broke the contract during the run, else None."""
         endpoints = self.endpoints()

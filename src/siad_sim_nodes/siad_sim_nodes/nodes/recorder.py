@@ -5,7 +5,9 @@ Parameters (declared and validated at start; bad values end the process with sta
 - `topics` (string[], default: every topic of `topics.TYPES`, /clock included): topics to
   record; each must be a topic of `topics.TYPES`.
 - `flush_interval_s` (double, default 1.0, in (0, 60]): wall seconds between chunk flushes.
-- `use_sim_time` (bool): fixed to true; the node lives on the run's sim time.
+
+The recorder keeps no ROS clock (no `use_sim_time` and so no TimeSource subscription of its
+own): its times come from the /clock messages it records and the stamps inside the messages.
 
 Subscriptions are raw (`raw=True`: the callback gets the CDR bytes) with the QoS of every
 publisher of the graph (`nodes.lockstep.qos_for`: reliable, depth QUEUE_DEPTH, transient local for
@@ -108,8 +110,7 @@ class RecorderNode(Node):
     """Records raw CDR of the configured topics into a rosbag2 folder; see the module docstring."""
 
     def __init__(self, *, parameter_overrides: list[Parameter] | None = None, **kwargs):
-        overrides = [Parameter("use_sim_time", value=True)] + list(parameter_overrides or [])
-        super().__init__("siad_recorder", parameter_overrides=overrides, **kwargs)
+        super().__init__("siad_recorder", parameter_overrides=list(parameter_overrides or []), **kwargs)
         try:
             self.declare_parameter(
                 "output_dir",
@@ -161,8 +162,9 @@ class RecorderNode(Node):
         """Set when a write failed; the node then records nothing more."""
         self._clock_ns = 0
         self._hash_checked: set[str] = set()
+        self._subscriptions_by_topic = {}
         for topic in recorded:
-            self.create_subscription(
+            self._subscriptions_by_topic[topic] = self.create_subscription(
                 message_class(topics.TYPES[topic]),
                 topic,
                 self._callback(topic),
@@ -245,6 +247,9 @@ class RecorderNode(Node):
         counts = self._writer.counts
         msg.topics = list(self._topics)
         msg.counts = [counts[t] for t in self._topics]
+        # matched publishers: an orchestrator starts sim time only once the recorder hears
+        # every publisher (a team's node discovered late would lose its first messages)
+        msg.publishers = [self._subscriptions_by_topic[t].get_publisher_count() for t in self._topics]
         msg.bytes_written = self._writer.bytes_written
         msg.last_flush_wall_time = self._writer.last_flush_wall_time
         self._status.publish(msg)
