@@ -9,3 +9,4 @@ float64 flight_path_angle  # flight path angle, rad, negative below the local ho
 float64 density  # atmospheric density, kg/m^3
 float64 dynamic_pressure  # 0.5 rho V^2, Pa
 float64 speed_of_sound  # m/s
+uint64 next_step  # next step at which the clock waits for the trajectory node: step + 1, or 0 when an end condition is met (the run ends after this step), 1

@@ -46,6 +46,11 @@ def check(outcome, process, sig, phase):
     if phase == "shutdown":  # the run was over: a fault only if something was lost
         assert outcome.exit_status in (0, 1)
         assert (outcome.exit_status == 0) == (summary["status"] == "ok")
+    elif process == "recorder" and sig in ("SIGINT", "SIGTERM") and outcome.exit_status == 0:
+        # the recorder's documented stop: it keeps taking messages for up to DRAIN_MAX_S (2 s)
+        # before it closes the bag; a run that ends within that (the rest of a nominal run
+        # after the SIAD command takes ~2 s at 6x real time) lost nothing, and says so
+        assert summary["status"] == "ok" and summary["recording_complete"], summary
     else:
         assert outcome.exit_status == 1 and summary["status"] == "fault", summary["fault"]
     if outcome.exit_status == 1:

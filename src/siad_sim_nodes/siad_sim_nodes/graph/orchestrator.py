@@ -144,9 +144,7 @@ def node_parameters(
         participants=participants, fsw_node=fsw, start_gates=["siad_supervisor"] if external else [""]
     )
     params["siad_aero"].update(wait_for_deploy_logic=lockstep, fsw_node=fsw)
-    params["siad_deploy_logic"].update(
-        plumbing("deploy_logic", use_sim_time=True), **fsw_parameters(spec.fsw)
-    )
+    params["siad_deploy_logic"].update(plumbing("deploy_logic"), **fsw_parameters(spec.fsw))
     params["siad_recorder"]["output_dir"] = str(bag_dir)
     if options.rerun:
         params["siad_rerun_bridge"] = {"viewer": options.rerun}
@@ -191,6 +189,22 @@ class OutLock:
 
     def release(self) -> None:
         self._handle.close()
+
+
+def discovery_range() -> str:
+    """ROS_AUTOMATIC_DISCOVERY_RANGE for siad-sim's own processes.
+
+    With siad-sim's config/fastdds.xml in force (loopback-only UDP, fast unicast discovery),
+    SYSTEM_DEFAULT leaves the XML authoritative: LOCALHOST would make rmw_fastrtps add its own
+    transports and peers on top of it. With anyone else's profiles file, LOCALHOST keeps the
+    graph on this host."""
+    ours = Path(__file__).resolve().parents[2] / "config" / "fastdds.xml"
+    configured = os.environ.get("FASTDDS_DEFAULT_PROFILES_FILE", "")
+    try:
+        same = bool(configured) and Path(configured).resolve() == ours.resolve()
+    except OSError:
+        same = False
+    return "SYSTEM_DEFAULT" if same else "LOCALHOST"
 
 
 def fsw_environment(spec, lockstep: bool) -> dict:
@@ -247,6 +261,7 @@ class Supervisor:
         )
         self.events = []
         self.recorder_counts = None
+        self.recorder_publishers: dict = {}  # topic: publishers the recorder is matched with
         self._gate = None
         self.gate_published = 0
         self.on_event = on_event
@@ -257,11 +272,11 @@ class Supervisor:
             depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
         )
         self.node.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self._status, status_qos)
-        from rosgraph_msgs.msg import Clock
-
-        self.last_clock: float | None = None  # monotonic time of the latest /clock step
-        self.first_clock: float | None = None  # ... and of step 0
-        self.node.create_subscription(Clock, topics.CLOCK, self._clock, qos_for(topics.CLOCK), raw=True)
+        # Sim time's progress comes from the recorder's status (every 0.2 s), not from a /clock
+        # subscription: one reader fewer on the busiest topic, and no wake-up of this process
+        # at every step.
+        self.last_clock: float | None = None  # monotonic time /clock's recorded count last grew
+        self.last_status: float | None = None  # ... and of the latest recorder status
         self.executor = EventsExecutor(context=self.context)
         self.executor.add_node(self.node)
 
@@ -270,22 +285,27 @@ class Supervisor:
         if self.on_event:
             self.on_event(msg)
 
-    def _clock(self, _data):
-        self.last_clock = time.monotonic()
-        if self.first_clock is None:
-            self.first_clock = self.last_clock
-
     def clock_stalled(self, limit_s: float) -> str | None:
-        """A fault if sim time started and has not advanced for LIMIT_S of wall time."""
-        if self.last_clock is None or time.monotonic() - self.last_clock <= limit_s:
+        """A fault if sim time started and has not advanced for LIMIT_S of wall time (as the
+        recorder saw it), or if the recorder's status stopped coming for that long."""
+        now = time.monotonic()
+        if self.last_status is not None and now - self.last_status > 2.0 * limit_s:
+            silent = now - self.last_status
+            return f"the recorder has sent no status for {silent:.1f} s of wall time (its process hangs)"
+        if self.last_clock is None or now - self.last_clock <= limit_s:
             return None
         return (
-            f"the clock has not advanced for {time.monotonic() - self.last_clock:.1f} s of wall time "
-            "(its process hangs)"
+            f"the clock has not advanced for {now - self.last_clock:.1f} s of wall time (its process hangs)"
         )
 
     def _status(self, msg):
-        self.recorder_counts = dict(zip(msg.topics, msg.counts))
+        counts = dict(zip(msg.topics, msg.counts))
+        now = time.monotonic()
+        self.last_status = now
+        if counts.get(topics.CLOCK, 0) > (self.recorder_counts or {}).get(topics.CLOCK, 0):
+            self.last_clock = now
+        self.recorder_counts = counts
+        self.recorder_publishers = dict(zip(msg.topics, msg.publishers))
 
     def spin(self, seconds: float):
         self.executor.spin_once(timeout_sec=seconds)
@@ -305,6 +325,15 @@ class Supervisor:
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
+
+
+def read_json(path: Path) -> dict:
+    """A JSON object from PATH, {} if it is missing or unfinished."""
+    try:
+        value = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return {}
+    return value if isinstance(value, dict) else {}
 
 
 def process_state(pid: int) -> str:
@@ -366,7 +395,9 @@ class Run:
         if fsw.command is not None:
             logs = self.out / "logs"
             logs.mkdir(parents=True, exist_ok=True)
-            child_env = {**env, **fsw_environment(self.spec, self.lockstep)}
+            # a team's node runs as the contract tells teams to run theirs (LOCALHOST)
+            child_env = {**env, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+            child_env.update(fsw_environment(self.spec, self.lockstep))
             if fsw.node:
                 child_env["SIAD_SIM_FSW_NODE"] = fsw.node
             log = logs / "fsw.log"
@@ -521,15 +552,16 @@ class Run:
         params_file = self.out / "params.yaml"
         lock = DomainLock(self.options.ros_domain)
         env = os.environ.copy()
+        discovery = discovery_range()
         env.update(
             {
                 "ROS_DOMAIN_ID": str(lock.domain),
-                "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                "ROS_AUTOMATIC_DISCOVERY_RANGE": discovery,
                 "PYTHONUNBUFFERED": "1",
             }
         )
         env.update(self.options.extra_env)
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
         started = time.monotonic()
         self.marks = {"command": self.options.started or started}
         fault = None
@@ -552,6 +584,9 @@ class Run:
                 self.start(env, params_file)
                 if self.fsw_socket is not None:
                     self.fsw_socket.check(self.supervisor.spin, self.start_deadline, self._alive)
+                    self.fsw_socket.wait_until_recorded(
+                        self.supervisor.spin, self.start_deadline, self._alive, self.supervisor
+                    )
                     self.supervisor.open_start_gate()
                 write_atomic(
                     self.out / "processes.json",
@@ -606,8 +641,9 @@ class Run:
             self.supervisor.close()
             lock.release()
         self.marks["stopped"] = time.monotonic()
-        if self.supervisor.first_clock is not None:
-            self.marks["step0"] = self.supervisor.first_clock
+        step0 = read_json(stats_dir / "clock.json").get("step0_monotonic")
+        if step0 is not None:  # CLOCK_MONOTONIC, the same clock in every process
+            self.marks["step0"] = step0
         summary = self.summarize(
             stats_dir, bag_dir, published, fault, time.monotonic() - started, lock.domain
         )

@@ -160,6 +160,7 @@ TRAJECTORY_STATE = Layout(
         ("density", "float64"),
         ("dynamic_pressure", "float64"),
         ("speed_of_sound", "float64"),
+        ("next_step", "uint64"),
     ],
 )
 AERO_COEFFICIENTS = Layout(

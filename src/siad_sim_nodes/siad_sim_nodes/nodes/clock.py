@@ -71,6 +71,7 @@ class ClockNode(LockstepNode):
         self.created = time.monotonic()
         self.wait_since = time.monotonic()
         self.run_started_wall = None
+        self.step0_monotonic: float | None = None
         self.run_wall = 0.0
         self.lateness: list[float] = []  # paced mode: wall s each step came after its schedule
         self._pace_timer = None
@@ -112,6 +113,7 @@ class ClockNode(LockstepNode):
         if self.clock_pub.get_subscription_count() < self.expected_subscribers.get(topics.CLOCK, 0):
             return
         self.started = True
+        self.step0_monotonic = time.monotonic()  # the orchestrator's start-up timing uses it
         self.run_started_wall = time.perf_counter()
         self.publish_step(0)
 
@@ -223,6 +225,7 @@ class ClockNode(LockstepNode):
             "fault": self.fault_detail,
             "realtime_factor": self.realtime_factor,
             "lateness_s": pacing(self.lateness),
+            "step0_monotonic": self.step0_monotonic,
         }
 
 

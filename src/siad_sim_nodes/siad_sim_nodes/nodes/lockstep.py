@@ -11,8 +11,10 @@ Lockstep protocol (the clock node owns sim time):
   clock reads (step, next_step) from the leading fields of the pitch state
   (attitude), the aero coefficients (aero), the air data (sensors, on its
   delivery steps) and the deploy-logic status (deploy logic, on its ticks);
-  see ACK_TOPICS. The trajectory node, and the sensors node between
-  deliveries, acknowledge with StepAck.
+  see ACK_TOPICS; the trajectory's state of step k acknowledges k (its next_step is 0
+  when the run ends after k). Between deliveries the sensors node owes nothing (its
+  AirData's next_step is the next delivery), so no data step needs a StepAck: StepAck
+  carries READY only (and the acknowledgements of a team's node that wants them).
 - Each node also waits, before processing a step, until the inputs of that step
   have arrived (DDS orders samples per writer only, not across writers), so the
   message sequence is the same in every run and in every process layout.
@@ -54,13 +56,15 @@ def _process_started() -> float:
 
 
 PROCESS_STARTED = _process_started()
+TRACE_DIR = os.environ.get("SIAD_SIM_TRACE")  # a folder: record every callback and publish (bench)
 IMPORTED = time.monotonic()  # when the lockstep base (and with it rclpy) was imported
 
 READY_STEP = 2**64 - 1
 """StepAck.step value meaning: this node is connected and ready for step 0."""
 
 ACK_TOPICS = {
-    # topic: (node whose message acknowledges, has a next_step field after step)
+    # topic: (node whose message acknowledges, has a next_step field)
+    topics.TRAJECTORY: ("siad_trajectory", True),
     topics.AERO: ("siad_aero", False),
     topics.PITCH: ("siad_attitude", False),
     topics.AIR_DATA: ("siad_sensors", True),
@@ -165,16 +169,20 @@ class LockstepNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._ack_pub = self.create_publisher(StepAck, topics.STEP_ACK, qos_for(topics.STEP_ACK))
         self.done_future = None  # set by run_nodes; a node completes it to end its process
+        # (kind, label, start ns, end ns) of every callback and publish, when tracing
+        self.trace: list[tuple[str, str, int, int]] | None = [] if TRACE_DIR else None
         self._ready_sent = False
         self._ready_timer = self.create_timer(0.02, self._check_ready, clock=self._steady)
 
-    def guarded(self, callback):
-        """Wrap a callback so that an exception in it is reported with this node's name."""
+    def guarded(self, callback, label: str | None = None):
+        """Wrap a callback so that an exception in it is reported with this node's name.
+        label: what the trace calls it (default: the callback's name)."""
         name = self.get_name()
+        label = label or getattr(callback, "__qualname__", "callback")
 
         def wrapper(*args):
             try:
-                with BusyTimer(self):
+                with BusyTimer(self, label):
                     return callback(*args)
             except NodeFault:
                 raise
@@ -200,7 +208,7 @@ class LockstepNode(Node):
         if msg_type is None:
             msg_type = message_class(topics.TYPES[topic])
         return self.create_subscription(
-            msg_type, topic, self.guarded(callback), qos_for(topic, subscriber=True), raw=raw
+            msg_type, topic, self.guarded(callback, topic), qos_for(topic, subscriber=True), raw=raw
         )
 
     # publishing with counts --------------------------------------------------------------------
@@ -210,12 +218,20 @@ class LockstepNode(Node):
         return pub
 
     def send(self, topic: str, msg) -> None:
-        self._topic_publishers[topic].publish(msg)
+        if self.trace is None:
+            self._topic_publishers[topic].publish(msg)
+        else:
+            start = time.perf_counter_ns()
+            self._topic_publishers[topic].publish(msg)
+            self.trace.append(("publish", topic, start, time.perf_counter_ns()))
         self.published[topic] += 1
 
     def ack(self, step: int, next_step: int) -> None:
         msg = StepAck(stamp=to_stamp(step * self.dt), step=step, next_step=next_step, node=self.get_name())
+        start = time.perf_counter_ns()
         self._ack_pub.publish(msg)
+        if self.trace is not None:
+            self.trace.append(("publish", topics.STEP_ACK, start, time.perf_counter_ns()))
         self.published[topics.STEP_ACK] += 1
         self.steps_done += 1
 
@@ -254,6 +270,10 @@ class LockstepNode(Node):
             "startup": {"process": PROCESS_STARTED, "imported": IMPORTED, **self.startup},
         }
         stats.update(self.extra_stats())
+        if self.trace is not None and TRACE_DIR:
+            os.makedirs(TRACE_DIR, exist_ok=True)
+            with open(os.path.join(TRACE_DIR, f"{self.get_name()}.json"), "w") as handle:
+                json.dump(self.trace, handle)
         os.makedirs(os.path.dirname(self.stats_file) or ".", exist_ok=True)
         tmp = self.stats_file + ".tmp"
         with open(tmp, "w") as handle:
@@ -265,18 +285,23 @@ class LockstepNode(Node):
 
 
 class BusyTimer:
-    """Context manager adding the wall time spent inside to node.busy_seconds."""
+    """Context manager adding the wall time spent inside to node.busy_seconds (and, when the
+    node traces, the callback's span to node.trace)."""
 
-    __slots__ = ("node", "start")
+    __slots__ = ("node", "label", "start")
 
-    def __init__(self, node):
+    def __init__(self, node, label: str = "callback"):
         self.node = node
+        self.label = label
 
     def __enter__(self):
-        self.start = time.perf_counter()
+        self.start = time.perf_counter_ns()
 
     def __exit__(self, *exc):
-        self.node.busy_seconds += time.perf_counter() - self.start
+        end = time.perf_counter_ns()
+        self.node.busy_seconds += (end - self.start) * 1e-9
+        if self.node.trace is not None:
+            self.node.trace.append(("callback", self.label, self.start, end))
 
 
 def _parse_expected(entry: str):

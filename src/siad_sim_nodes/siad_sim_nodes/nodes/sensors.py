@@ -6,7 +6,8 @@ publishes an AirData message at step 0 and at every scheduled delivery step. A s
 delivery that the model drops (dropout of every channel) is still published,
 with both validity flags false and NaN values: in lockstep the deploy logic
 must know that the slot has passed; its adapter treats such a message as no
-delivery. Every message carries next_step, the next scheduled delivery.
+delivery. Every message carries next_step, the next scheduled delivery: the clock waits
+for this node only at deliveries, so the steps between need no acknowledgement.
 """
 
 from __future__ import annotations
@@ -83,8 +84,8 @@ class SensorsNode(LockstepNode):
                     sample_time=sample.sample_time if sample else t,
                 )
                 self.send(topics.AIR_DATA, msg)  # acknowledges step k (ACK_TOPICS)
-            else:
-                self.ack(k, k + 1)
+            # between deliveries the node owes the clock nothing (next_step of its last AirData)
+            self.steps_done += 1
             self.next_step = k + 1
 
 

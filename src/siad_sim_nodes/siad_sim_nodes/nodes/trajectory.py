@@ -1,10 +1,16 @@
 """Trajectory node: the planar entry trajectory, Eqs. (1)-(3), one lockstep step at a time.
 
 Thin adapter around siad_sim_nodes.core.trajectory. At step k it publishes the
-state of step k; when the aero coefficients of step k arrive it takes the
-Euler step to k+1 and acknowledges k. It owns the end conditions (Mach floor,
-ground, time limit, and `parachute_margin_s` after the parachute command
-reached the vehicle) and publishes RUN_END when one is met.
+state of step k, which acknowledges k (ACK_TOPICS: its next_step is k + 1, or 0 when
+the run ends after k); when the aero coefficients of step k arrive it takes the
+Euler step to k+1. It owns the end conditions (Mach floor, ground, time limit, and
+`parachute_margin_s` after the parachute command reached the vehicle) and publishes
+RUN_END when one is met.
+
+The clock publishes step k+1 only after the pitch state of step k, which the attitude node
+computes from the aero coefficients of k: those have been published by then, and process()
+takes /clock k+1 and aero(k) in either order (DDS orders samples per writer only), so the
+state of k+1 is always the Euler step from aero(k).
 """
 
 from __future__ import annotations
@@ -74,11 +80,20 @@ class TrajectoryNode(LockstepNode):
             self.air = flight_condition(self.state, self.atmosphere)
             self.state_step = k + 1
             self.last_aero = aero
-            self.ack(k, k + 1)
+            self.steps_done += 1
 
     def publish_state(self, k: int):
         s, air = self.state, self.air
         t = k * self.dt
+        reason = self.end.reason(s, air.mach)
+        last = self.last_aero
+        if (
+            reason is None
+            and last is not None
+            and last.parachute_deployed
+            and t >= last.parachute_time + self.parachute_margin_s - 1e-9
+        ):
+            reason = "parachute_margin"
         self.send(
             topics.TRAJECTORY,
             TrajectoryState(
@@ -92,18 +107,10 @@ class TrajectoryNode(LockstepNode):
                 density=air.density,
                 dynamic_pressure=air.dynamic_pressure,
                 speed_of_sound=air.speed_of_sound,
+                next_step=0 if reason is not None else k + 1,  # acknowledges step k (ACK_TOPICS)
             ),
         )
         self.published_step = k
-        reason = self.end.reason(s, air.mach)
-        last = self.last_aero
-        if (
-            reason is None
-            and last is not None
-            and last.parachute_deployed
-            and t >= last.parachute_time + self.parachute_margin_s - 1e-9
-        ):
-            reason = "parachute_margin"
         if reason is not None:
             self.send(
                 topics.VEHICLE_EVENTS,
@@ -118,7 +125,7 @@ class TrajectoryNode(LockstepNode):
                     alpha=math.nan,
                 ),
             )
-            self.ack(k, 0)
+            self.steps_done += 1
             self.ended = True
 
 
