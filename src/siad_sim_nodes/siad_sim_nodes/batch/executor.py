@@ -120,39 +120,63 @@ def run_tasks(tasks, engine: str, jobs: int = 1, scheduler: str | None = None, c
         raise UsageError(f"--engine {engine}: accepted are {', '.join(ENGINES)}")
     if not tasks:
         return
+    calls = [(engine, task) for task in tasks]
     if scheduler is not None or client is not None:
-        yield from _run_dask(tasks, engine, scheduler, client)
-    elif jobs > 1:
-        yield from _run_pool(tasks, engine, jobs)
+        own = client is None
+        if own:
+            client = connect(scheduler)
+        try:
+            yield from map_unordered(run_chunk, calls, client=client, address=scheduler)
+        finally:
+            if own:
+                try:
+                    client.close(timeout=CONNECT_TIMEOUT_S)
+                except Exception:
+                    pass
     else:
-        for task in tasks:
-            yield run_chunk(engine, task)
+        yield from map_unordered(run_chunk, calls, jobs)
 
 
-def _run_pool(tasks, engine, jobs):
+def map_unordered(fn, calls, jobs: int = 1, client=None, address: str | None = None):
+    """Yield fn(*args) for every args of CALLS, in completion order: in this process (jobs 1),
+    on a local pool of `jobs` processes, or on the dask.distributed CLIENT (then `jobs` is
+    ignored). FN and its arguments must be picklable for the pool and the cluster.
+
+    On a cluster, a lost connection is a UsageError naming ADDRESS (what was yielded before
+    stays yielded); an exception raised by FN itself is re-raised as it is."""
+    calls = list(calls)
+    if not calls:
+        return
+    if client is not None:
+        yield from _run_dask(fn, calls, client, address)
+    elif jobs > 1:
+        yield from _run_pool(fn, calls, jobs)
+    else:
+        for args in calls:
+            yield fn(*args)
+
+
+def _run_pool(fn, calls, jobs):
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)))
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(calls)))
     try:
-        futures = [pool.submit(run_chunk, engine, task) for task in tasks]
+        futures = [pool.submit(fn, *args) for args in calls]
         for future in as_completed(futures):
             yield future.result()
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_dask(tasks, engine, scheduler, client):
-    own = client is None
-    if own:
-        client = connect(scheduler)
-    address = scheduler or getattr(client, "scheduler_info", lambda: {})().get("address", "?")
+def _run_dask(fn, calls, client, address):
+    address = address or getattr(client, "scheduler_info", lambda: {})().get("address", "?")
     futures = []
     try:
         import distributed
 
         from ..errors import SiadSimError
 
-        futures = [client.submit(run_chunk, engine, task, pure=False) for task in tasks]
+        futures = [client.submit(fn, *args, pure=False) for args in calls]
         try:
             for future in distributed.as_completed(futures, loop=client.loop):
                 yield future.result()
@@ -169,9 +193,4 @@ def _run_dask(tasks, engine, scheduler, client):
             try:
                 client.cancel(futures)
             except Exception:  # best effort on the way out
-                pass
-        if own:
-            try:
-                client.close(timeout=CONNECT_TIMEOUT_S)
-            except Exception:
                 pass
