@@ -448,10 +448,12 @@ def test_200_run_nominal_isotensoid_campaign_writes_a_report_that_matches_its_cs
         cwd=ROOT,
         timeout=900,
     )
-    assert result.returncode == 0, result.stderr
+    assert result.returncode in (0, 1), result.stderr
     rows, summary = check_report_against_csv(out, 200)
     line = result.stdout.strip().splitlines()[-1]
     passed = sum(r["passed"] for r in rows)
+    # the default --require-pass-rate is 1.0: exit 1 unless every run passed
+    assert result.returncode == (0 if passed == 200 else 1), line
     assert line.startswith(
         f"campaign nominal_iso_noise: {passed}/200 runs passed ({100.0 * passed / 200:.1f} %)"
     )

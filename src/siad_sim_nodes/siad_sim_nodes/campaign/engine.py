@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -356,6 +355,8 @@ def evaluate(spec: RunSpec, observation: RunObservation, requirements) -> dict:
 
 # --- campaigns ---------------------------------------------------------------------------------
 
+CASE_LOG_ENV = "SIAD_SIM_CASE_LOG"  # if set: the worker appends `run-NNNNN` of every run it computed
+
 
 @dataclass
 class CampaignResult:
@@ -365,10 +366,18 @@ class CampaignResult:
     jobs: int
     wall_time_s: float
     histories: dict = field(default_factory=dict)  # run index -> RunObservation.history, where given
+    computed: int | None = None  # runs computed by this call (None: all of them)
+    resumed: int = 0  # runs read back from the journal of an earlier, interrupted call
+    where: str = "in-process"  # "in-process", "local pool" or the dask scheduler's address
+    overrides: list = field(default_factory=list)  # the --set/--siad/... overrides, for the report
 
     @property
     def runs(self) -> int:
         return len(self.rows)
+
+    @property
+    def computed_runs(self) -> int:
+        return self.runs - self.resumed if self.computed is None else self.computed
 
     @property
     def passed(self) -> int:
@@ -380,49 +389,135 @@ class CampaignResult:
 
     @property
     def runs_per_second(self) -> float:
-        return self.runs / self.wall_time_s if self.wall_time_s > 0 else math.nan
+        """Runs computed by this call per second of its wall time (resumed runs cost nothing)."""
+        return self.computed_runs / self.wall_time_s if self.wall_time_s > 0 else math.nan
 
-    def summary_line(self) -> str:
-        return (
+    def meets(self, required_pass_rate: float) -> bool:
+        """The pass rate is at least REQUIRED_PASS_RATE (in [0, 1]); `campaign` exits 1 otherwise."""
+        return bool(self.rows) and self.passed / self.runs >= required_pass_rate
+
+    def summary_line(self, required_pass_rate: float | None = None) -> str:
+        """`campaign NAME: P/N runs passed (R %) [engine, ...]; the 95 % lower bound; the verdict`."""
+        from .confidence import clopper_pearson_lower
+
+        where = f"{self.where}, " if self.where not in ("in-process", "local pool") else ""
+        line = (
             f"campaign {self.scenario.name}: {self.passed}/{self.runs} runs passed "
-            f"({100.0 * self.success_rate:.1f} %) [{self.engine} engine, {self.jobs} job(s), "
+            f"({100.0 * self.success_rate:.1f} %) [{self.engine} engine, {where}{self.jobs} job(s), "
             f"{self.wall_time_s:.1f} s, {self.runs_per_second:.2f} runs/s]"
         )
+        if self.rows:
+            low = clopper_pearson_lower(self.passed, self.runs)
+            line += f"; pass rate >= {100.0 * low:.1f} % (one-sided 95 % Clopper-Pearson)"
+        if required_pass_rate is not None:
+            ok = self.meets(required_pass_rate)
+            line += (
+                f"; {'PASS' if ok else 'FAIL'}: pass rate {self.passed}/{self.runs} "
+                f"{'>=' if ok else '<'} required {100.0 * required_pass_rate:g} % (exit {0 if ok else 1})"
+            )
+        return line
 
 
 def _run_one(runner, spec: RunSpec) -> tuple[int, RunObservation]:
-    return spec.index, runner(spec)
+    observation = runner(spec)
+    log = os.environ.get(CASE_LOG_ENV)
+    if log:
+        with open(log, "a") as handle:  # one short O_APPEND write: safe across processes
+            handle.write(f"run-{spec.index:05d}\n")
+    return spec.index, observation
 
 
 def run_campaign(
-    scenario: Scenario, runs: int, jobs: int = 1, runner=simulate, engine: str = "in-process", progress=None
+    scenario: Scenario,
+    runs: int,
+    jobs: int = 1,
+    runner=simulate,
+    engine: str = "in-process",
+    progress=None,
+    out=None,
+    fresh: bool = False,
+    scheduler: str | None = None,
+    client=None,
+    connect_timeout: float | None = None,
+    journal_histories: bool = True,
 ) -> CampaignResult:
     """Run `runs` dispersed runs of the scenario; results in run order whatever `jobs` is.
 
-    runner: RunSpec -> RunObservation (a picklable top-level function if jobs > 1).
+    runner: RunSpec -> RunObservation (picklable -- a top-level function, a functools.partial
+    of one, or a campaign.isolated.MainThread -- if jobs > 1 or on a cluster).
     progress: callable(done, total) or None.
+    out: the report folder; if given, every finished run is journaled there as it completes
+    (campaign/journal.py) and the runs already journaled by an interrupted call of the same
+    campaign are read back, not computed again (fresh=True: start over).
+    scheduler / client: run on this dask.distributed scheduler (batch.executor.connect; a bad
+    address is a UsageError) or client, instead of this process or a local pool of `jobs`.
+    The graph engine installs signal handlers, which a dask worker's task threads may not:
+    wrap it in campaign.isolated.MainThread there.
+    journal_histories: also journal each run's history, if the runner gives one (for --rerun).
     """
+    from ..batch.executor import cluster_workers, connect, map_unordered
+
     specs = scenario.runs(runs)
-    jobs = max(1, min(int(jobs), runs)) if runs else 1
-    observations: dict = {}
+    by_index = {spec.index: spec for spec in specs}
     started = time.perf_counter()
-    if jobs == 1:
-        for done, spec in enumerate(specs, 1):
-            observations[spec.index] = runner(spec)
+    if scenario.base.fsw.kind != "external":  # a plug-in that cannot load: exit 2 before anything
+        from ..fsw.loader import load_plugin_class
+
+        load_plugin_class(scenario.base.fsw.plugin)
+    journal = None
+    if out is not None:
+        from .journal import CampaignJournal
+        from .provenance import campaign_fingerprint
+
+        journal = CampaignJournal(out, campaign_fingerprint(scenario, runs, engine), runs).open(fresh)
+    rows: dict = dict(journal.rows) if journal is not None else {}
+    histories: dict = {}
+    if journal is not None:
+        for index in rows:
+            history = journal.load_history(index)
+            if history is not None:
+                histories[index] = history
+    todo = [spec for spec in specs if spec.index not in rows]
+    resumed = runs - len(todo)
+    own_client = client is None and scheduler is not None
+    address = scheduler
+    try:
+        if own_client:
+            client = connect(scheduler, connect_timeout)
+        if client is not None:
+            jobs = cluster_workers(client)
+            address = scheduler or client.scheduler_info().get("address", "dask")
+            where = address
+        else:
+            jobs = max(1, min(int(jobs), runs)) if runs else 1
+            where = "local pool" if jobs > 1 and len(todo) > 1 else "in-process"
+        if progress and resumed:
+            progress(resumed, runs)
+        calls = [(runner, spec) for spec in todo]
+        for done, (index, observation) in enumerate(
+            map_unordered(_run_one, calls, jobs, client, address), resumed + 1
+        ):
+            row = evaluate(by_index[index], observation, scenario.requirements)
+            if journal is not None:
+                journal.append(index, row, observation.history if journal_histories else None)
+            rows[index] = row
+            if observation.history is not None:
+                histories[index] = observation.history
             if progress:
                 progress(done, runs)
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(_run_one, runner, spec) for spec in specs]
-            for done, future in enumerate(as_completed(futures), 1):
-                index, observation = future.result()
-                observations[index] = observation
-                if progress:
-                    progress(done, runs)
+    finally:
+        if journal is not None:
+            journal.close()
+        if own_client and client is not None:
+            try:
+                client.close()
+            except Exception:  # best effort on the way out
+                pass
     wall = time.perf_counter() - started
-    rows = [evaluate(spec, observations[spec.index], scenario.requirements) for spec in specs]
-    histories = {i: o.history for i, o in observations.items() if o.history is not None}
-    return CampaignResult(scenario, rows, engine, jobs, wall, histories)
+    ordered = [rows[spec.index] for spec in specs]
+    return CampaignResult(
+        scenario, ordered, engine, jobs, wall, histories, computed=len(todo), resumed=resumed, where=where
+    )
 
 
 def default_jobs() -> int:

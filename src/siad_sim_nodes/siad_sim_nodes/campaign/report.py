@@ -7,11 +7,26 @@ report checkable against the CSV.
 
 Files in the output folder:
     runs.csv                 one row per run (engine.RESULT_COLUMNS + disp.<path> columns)
-    summary.json             the summary's numbers
+    summary.json             the summary's numbers, the verdict and the provenance
     report.md                the summary for humans, with the plots
     chute_mach_hist.png      histogram of the true Mach at the parachute command
-    chute_alpha_hist.png     histogram of |alpha_true| at the parachute command
+    chute_alpha_hist.png     histogram of the alpha measure the requirement judges at the
+                             parachute command (|alpha_true|, or the envelope)
     chute_mach_vs_alpha.png  scatter of one against the other (pass / fail coloured)
+    failed/run-NNNNN.yaml    for every failed run, the scenario that reproduces it exactly
+                             (RunSpec.to_scenario(), plus the campaign's requirements)
+    .runs.jsonl              the journal a killed campaign resumes from (campaign/journal.py)
+
+What a reviewer signs (summary.json keys, and sections of report.md):
+    verdict, required_pass_rate   pass rate >= --require-pass-rate (`campaign` exits 1 if not)
+    pass_rate                     the estimate, the two-sided 95 % Wilson score interval and the
+                                  one-sided 95 % Clopper-Pearson lower bound (confidence.py)
+    requirements                  [{id, key, text, failed_runs}]
+    software_under_test           the flight software and its sha256 fingerprint
+    siad_sim_version              git describe, or the package version (provenance.py)
+    inputs, data_tables           sha256 of the scenario file, the files it names, the resolved
+                                  scenario and every data table the runs read
+    failed_run_files              the reproducing scenario of every failed run
 """
 
 from __future__ import annotations
@@ -24,8 +39,13 @@ import os
 from collections import Counter
 from pathlib import Path
 
+import yaml
+
 from ..errors import ConfigurationError
+from ..fileio import write_atomic
 from .engine import RESULT_COLUMNS, CampaignResult
+
+FAILED_DIR = "failed"
 
 PLOTS = {
     "mach_hist": "chute_mach_hist.png",
@@ -118,20 +138,42 @@ def stats(values) -> dict:
     }
 
 
-def summarize(rows, scenario=None, engine: str = "", jobs: int = 1, wall_time_s: float = math.nan) -> dict:
+def summarize(
+    rows,
+    scenario=None,
+    engine: str = "",
+    jobs: int = 1,
+    wall_time_s: float = math.nan,
+    computed: int | None = None,
+    where: str = "",
+    required_pass_rate: float | None = None,
+) -> dict:
+    from .confidence import pass_rate_bounds
+
     runs = len(rows)
     passed = sum(1 for r in rows if r["passed"])
+    computed = runs if computed is None else computed
     failures = Counter(f for r in rows for f in r["failures"].split() if f)
     summary = {
         "scenario": scenario.name if scenario is not None else "",
         "engine": engine,
+        "where": where,
         "jobs": jobs,
         "runs": runs,
         "passed": passed,
         "failed": runs - passed,
         "success_rate": passed / runs if runs else None,
+        "pass_rate": pass_rate_bounds(passed, runs),
+        "required_pass_rate": required_pass_rate,
+        "verdict": (
+            None
+            if required_pass_rate is None or not runs
+            else ("pass" if passed / runs >= required_pass_rate else "fail")
+        ),
+        "computed_runs": computed,
+        "resumed_runs": runs - computed,
         "wall_time_s": wall_time_s,
-        "runs_per_second": runs / wall_time_s if runs and wall_time_s > 0 else None,
+        "runs_per_second": computed / wall_time_s if computed and wall_time_s > 0 else None,
         "failures_by_requirement": dict(sorted(failures.items())),
         "chute_triggers": dict(sorted(Counter(r["chute_trigger"] or "none" for r in rows).items())),
         "siad_triggers": dict(sorted(Counter(r["siad_trigger"] or "none" for r in rows).items())),
@@ -141,12 +183,78 @@ def summarize(rows, scenario=None, engine: str = "", jobs: int = 1, wall_time_s:
         "failed_runs": [r["run"] for r in rows if not r["passed"]],
     }
     if scenario is not None and scenario.requirements is not None:
-        summary["requirements"] = scenario.requirements.describe()
+        summary["requirements"] = [
+            {**item, "failed_runs": failures.get(item["key"], 0)} for item in scenario.requirements.items()
+        ]
     return summary
+
+
+def failed_run_file(index: int) -> str:
+    """The reproducing scenario of failed run INDEX, relative to the report folder."""
+    return f"{FAILED_DIR}/run-{index:05d}.yaml"
+
+
+def _plain(value):
+    """VALUE with tuples as lists, for yaml.safe_dump (floats stay floats: repr round-trips)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def reproducing_scenario(spec, row: dict, requirements, scenario_name: str, digest: str | None) -> str:
+    """The YAML of failed-run file: RunSpec.to_scenario() plus the requirements, with a header."""
+    data = _plain(spec.to_scenario())
+    if requirements is not None:
+        data["requirements"] = requirements.to_dict()
+    ids = [
+        requirements.id_of(f) if requirements is not None and f != "error" else f
+        for f in row["failures"].split()
+    ]
+    header = [
+        f"# Run {spec.index} of campaign {scenario_name}, which failed: {', '.join(ids) or '-'}",
+        f"# ({row['failures']}; end: {row['end_reason']}; resolved scenario sha256 {digest or '-'}).",
+        "# Everything resolved, no dispersions left; `seed` is the run's sensor seed.",
+        "# Reproduce it: `siad-sim run THIS_FILE` (the ROS graph), or in-process",
+        "#   simulate(load_scenario(THIS_FILE).nominal())  (siad_sim_nodes.campaign)",
+    ]
+    return "\n".join(header) + "\n" + yaml.safe_dump(data, sort_keys=False)
+
+
+def write_failed_runs(result: CampaignResult, rows, out: Path, digest: str | None) -> list[str]:
+    """failed/run-NNNNN.yaml for every failed run (stale files of the folder removed)."""
+    folder = out / FAILED_DIR
+    failed = [r for r in rows if not r["passed"]]
+    wanted = {failed_run_file(r["run"]) for r in failed}
+    if folder.is_dir():
+        for stale in folder.glob("run-*.yaml"):
+            if f"{FAILED_DIR}/{stale.name}" not in wanted:
+                stale.unlink()
+    if not failed:
+        return []
+    folder.mkdir(exist_ok=True)
+    written = []
+    for row in failed:
+        spec = result.scenario.run(row["run"])
+        name = failed_run_file(row["run"])
+        text = reproducing_scenario(spec, row, result.scenario.requirements, result.scenario.name, digest)
+        write_atomic(out / name, text)
+        written.append(name)
+    return written
 
 
 def fmt(value, spec=".3f") -> str:
     return "-" if value is None else format(value, spec)
+
+
+def cell_md(text: str) -> str:
+    """TEXT for a Markdown table cell (a `|` would end the cell)."""
+    return str(text).replace("|", "\\|")
+
+
+def pct(value, spec=".1f") -> str:
+    return "-" if value is None else f"{100.0 * value:{spec}} %"
 
 
 def to_markdown(summary: dict, scenario=None) -> str:
@@ -155,23 +263,79 @@ def to_markdown(summary: dict, scenario=None) -> str:
     if scenario is not None and scenario.description:
         lines += [scenario.description.strip(), ""]
     rate = "-" if s["success_rate"] is None else f"{100.0 * s['success_rate']:.1f} %"
+    lines += [f"**{s['passed']}/{s['runs']} runs passed ({rate})**", ""]
+    if s.get("verdict"):
+        relation = ">=" if s["verdict"] == "pass" else "<"
+        lines += [
+            f"**Verdict: {s['verdict'].upper()}** -- pass rate {s['passed']}/{s['runs']} {relation} "
+            f"the required {100.0 * s['required_pass_rate']:g} % (`--require-pass-rate "
+            f"{s['required_pass_rate']:g}`; `siad-sim campaign` exits {0 if s['verdict'] == 'pass' else 1})",
+            "",
+        ]
+    bounds = s.get("pass_rate") or {}
+    wilson = bounds.get("wilson_95") or {}
+    lower = bounds.get("clopper_pearson_95_lower") or {}
     lines += [
-        f"**{s['passed']}/{s['runs']} runs passed ({rate})**",
-        "",
         "| item | value |",
         "|---|---|",
         f"| runs | {s['runs']} |",
         f"| passed | {s['passed']} |",
         f"| failed | {s['failed']} |",
         f"| success rate | {rate} |",
+        f"| {wilson.get('method', 'Wilson score interval')} | "
+        f"[{pct(wilson.get('low'), '.2f')}, {pct(wilson.get('high'), '.2f')}] |",
+        f"| {lower.get('method', 'Clopper-Pearson lower bound')} | {pct(lower.get('low'), '.2f')} |",
         f"| engine | {s['engine']} |",
+        f"| where | {s.get('where') or '-'} |",
         f"| jobs | {s['jobs']} |",
+        f"| runs computed / resumed | {s.get('computed_runs', s['runs'])} / {s.get('resumed_runs', 0)} |",
         f"| wall time | {fmt(s['wall_time_s'], '.1f')} s |",
         f"| throughput | {fmt(s['runs_per_second'], '.2f')} runs/s |",
         "",
     ]
+    software = s.get("software_under_test")
+    if software:
+        version = s["siad_sim_version"]
+        lines += [
+            "## Software under test",
+            "",
+            "| item | value |",
+            "|---|---|",
+            f"| flight software | {software['description']} |",
+            f"| kind | {software['kind']} |",
+        ]
+        if software.get("plugin") and software["kind"] != "builtin":
+            lines.append(f"| plug-in | `{software['plugin']}` |")
+        if software.get("command"):
+            lines.append(f"| command | `{' '.join(software['command'])}` |")
+        if software.get("node"):
+            lines.append(f"| node | {software['node']} |")
+        lines += [
+            f"| fingerprint (sha256) | `{software['fingerprint_sha256'] or '-'}` |",
+            f"| siad-sim | {version['git_describe'] or version['version']} "
+            f"({version['source']}; dirty: {str(version['dirty']).lower()}) |",
+            "",
+            "## Inputs (sha256)",
+            "",
+            "| input | path | sha256 |",
+            "|---|---|---|",
+        ]
+        inputs = s["inputs"]
+        for item in inputs["files"]:
+            lines.append(f"| {item['role']} file | `{item['path']}` | `{item['sha256'] or '-'}` |")
+        for table in s["data_tables"]:
+            lines.append(f"| data table {table['name']} | `{table['path']}` | `{table['sha256'] or '-'}` |")
+        lines.append(
+            "| resolved scenario | (values, dispersions, requirements) | "
+            f"`{inputs['resolved_scenario_sha256']}` |"
+        )
+        if inputs["overrides"]:
+            lines += ["", "Overrides: " + ", ".join(f"`{o}`" for o in inputs["overrides"])]
+        lines.append("")
     if s.get("requirements"):
-        lines += ["## Requirements", ""] + [f"- {r}" for r in s["requirements"]] + [""]
+        lines += ["## Requirements", "", "| ID | requirement | failed runs |", "|---|---|---|"]
+        lines += [f"| {r['id']} | {cell_md(r['text'])} | {r['failed_runs']} |" for r in s["requirements"]]
+        lines.append("")
     lines += ["## Failures by requirement", "", "| requirement | failed runs |", "|---|---|"]
     lines += [f"| {k} | {v} |" for k, v in s["failures_by_requirement"].items()] or ["| (none) | 0 |"]
     lines += [
@@ -196,23 +360,41 @@ def to_markdown(summary: dict, scenario=None) -> str:
         lines += [f"| {k} | {v} |" for k, v in s[key].items()]
     failed = s["failed_runs"]
     lines += ["", "## Failed runs", ""]
-    lines.append(
-        ", ".join(str(i) for i in failed[:50]) + (" ..." if len(failed) > 50 else "") if failed else "none"
-    )
+    if failed:
+        files = s.get("failed_run_files") or []
+        shown = [f"[{i}]({name})" for i, name in zip(failed, files)] if len(files) == len(failed) else failed
+        lines.append(", ".join(str(x) for x in shown[:50]) + (" ..." if len(failed) > 50 else ""))
+        if files:
+            lines += [
+                "",
+                f"Each failed run's scenario is in `{FAILED_DIR}/run-NNNNN.yaml`: `siad-sim run` on it "
+                "reproduces the run (the same commands at the same steps).",
+            ]
+    else:
+        lines.append("none")
+    alpha = alpha_measure(scenario)
     lines += [
         "",
         "## Plots",
         "",
         f"![true Mach at the parachute command]({PLOTS['mach_hist']})",
         "",
-        f"![|alpha_true| at the parachute command]({PLOTS['alpha_hist']})",
+        f"![{alpha[1]} at the parachute command]({PLOTS['alpha_hist']})",
         "",
-        f"![Mach against |alpha| at the parachute command]({PLOTS['scatter']})",
+        f"![Mach against {alpha[1]} at the parachute command]({PLOTS['scatter']})",
         "",
         "Per-run results: [runs.csv](runs.csv).",
         "",
     ]
     return "\n".join(lines)
+
+
+def alpha_measure(scenario) -> tuple[str, str]:
+    """(runs.csv column, label) of the alpha the requirement judges (|alpha_true| by default)."""
+    reqs = scenario.requirements if scenario is not None else None
+    if reqs is not None and reqs.chute_alpha_measure == "envelope":
+        return reqs.alpha_column, "the alpha envelope (true)"
+    return "chute_true_alpha_deg", "|alpha_true|"
 
 
 def write_plots(rows, out: Path, scenario=None) -> list[Path]:
@@ -224,7 +406,8 @@ def write_plots(rows, out: Path, scenario=None) -> list[Path]:
     reqs = scenario.requirements if scenario is not None else None
     chute = [r for r in rows if r["chute_true_mach"] is not None]
     mach = [r["chute_true_mach"] for r in chute]
-    alpha = [r["chute_true_alpha_deg"] for r in chute]
+    column, label = alpha_measure(scenario)
+    alpha = [r[column] for r in chute]
     name = scenario.name if scenario is not None else ""
     paths = []
 
@@ -250,21 +433,21 @@ def write_plots(rows, out: Path, scenario=None) -> list[Path]:
     ax.hist(alpha, bins=max(5, min(40, len(alpha) // 4 or 1)), color="tab:orange", edgecolor="white")
     if reqs is not None and reqs.chute_alpha_max_deg is not None:
         ax.axvline(reqs.chute_alpha_max_deg, color="tab:red", ls="--", lw=1)
-    finish(fig, ax, PLOTS["alpha_hist"], "|alpha_true| at the parachute command, deg", "runs")
+    finish(fig, ax, PLOTS["alpha_hist"], f"{label} at the parachute command, deg", "runs")
 
     fig, ax = plt.subplots(figsize=(6, 4.5))
     ok = [r for r in chute if r["passed"]]
     bad = [r for r in chute if not r["passed"]]
     ax.scatter(
         [r["chute_true_mach"] for r in ok],
-        [r["chute_true_alpha_deg"] for r in ok],
+        [r[column] for r in ok],
         s=12,
         color="tab:green",
         label=f"pass ({len(ok)})",
     )
     ax.scatter(
         [r["chute_true_mach"] for r in bad],
-        [r["chute_true_alpha_deg"] for r in bad],
+        [r[column] for r in bad],
         s=14,
         color="tab:red",
         marker="x",
@@ -281,13 +464,17 @@ def write_plots(rows, out: Path, scenario=None) -> list[Path]:
         ax,
         PLOTS["scatter"],
         "true Mach at the parachute command",
-        "|alpha_true| at the parachute command, deg",
+        f"{label} at the parachute command, deg",
     )
     return paths
 
 
-def write_report(result: CampaignResult, out) -> dict:
-    """Write every report file into folder `out`; returns the summary."""
+def write_report(result: CampaignResult, out, required_pass_rate: float | None = None) -> dict:
+    """Write every report file into folder `out`; returns the summary.
+
+    required_pass_rate: the pass rate `campaign --require-pass-rate` demands (the verdict)."""
+    from .provenance import provenance
+
     out = Path(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -301,11 +488,23 @@ def write_report(result: CampaignResult, out) -> dict:
     rows = result.rows
     # the summary is computed from the rows as read back from the CSV text, so it cannot drift
     csv_text = to_csv(rows)
-    (out / "runs.csv").write_text(csv_text)
+    write_atomic(out / "runs.csv", csv_text)
     rows_back = read_csv(out / "runs.csv")
-    summary = summarize(rows_back, result.scenario, result.engine, result.jobs, result.wall_time_s)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (out / "report.md").write_text(to_markdown(summary, result.scenario))
+    summary = summarize(
+        rows_back,
+        result.scenario,
+        result.engine,
+        result.jobs,
+        result.wall_time_s,
+        computed=result.computed_runs,
+        where=result.where,
+        required_pass_rate=required_pass_rate,
+    )
+    summary.update(provenance(result.scenario, result.overrides))
+    digest = summary["inputs"]["resolved_scenario_sha256"]
+    summary["failed_run_files"] = write_failed_runs(result, rows_back, out, digest)
+    write_atomic(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    write_atomic(out / "report.md", to_markdown(summary, result.scenario))
     write_plots(rows_back, out, result.scenario)
     return summary
 

@@ -1,7 +1,20 @@
-"""`siad-sim campaign SCENARIO.yaml --runs N [--jobs J] [--graph] [--out DIR] [--rerun OUT.rrd]`.
+"""`siad-sim campaign SCENARIO.yaml --runs N [--jobs J] [--graph] [--out DIR] [--rerun OUT.rrd]
+[--require-pass-rate P] [--scheduler tcp://HOST:PORT] [--fresh]` (docs/campaigns.md).
 
 Bad input (unknown keys, impossible ranges, a missing policy, unreadable files) exits with
 status 2 and one line naming the key.
+
+Exit status: 0 when the pass rate is at least --require-pass-rate P (default 1.0: every run
+must pass), 1 when it is below; the summary line says which.
+
+--out DIR is also the campaign's journal (campaign/journal.py): every finished run is on disk as
+soon as it is judged, and re-running the same campaign into the same DIR computes only the runs
+still missing (a different scenario, --runs, seed, engine or software there: exit 2; --fresh
+starts over). Its runs.csv is then byte-identical to an uninterrupted campaign's.
+
+--scheduler tcp://HOST:PORT: the runs go to that existing dask.distributed cluster (as `sweep`
+does; batch.executor.connect), in-process runs or, with --graph, graph runs, each graph run in
+a fresh process on its worker (campaign/isolated.py: the graph needs a main thread).
 
 --graph: each run goes through the full ROS 2 graph (graph.runner.run_campaign_case, a
 RunSpec -> campaign.RunObservation function imported only then, so the default in-process
@@ -19,7 +32,14 @@ import functools
 import sys
 
 from ..errors import ConfigurationError
-from .args import add_run_settings, add_scenario_options, positive_int, run_settings, scenario_overrides
+from .args import (
+    add_run_settings,
+    add_scenario_options,
+    finite_float,
+    positive_int,
+    run_settings,
+    scenario_overrides,
+)
 
 
 def add_commands(subparsers) -> None:
@@ -58,6 +78,31 @@ def add_commands(subparsers) -> None:
         help="also write a Rerun recording: every run's alpha against Mach (failed runs in red), "
         "the pass/fail histograms and the summary",
     )
+    campaign.add_argument(
+        "--require-pass-rate",
+        type=finite_float(0.0, 1.0, "a pass rate"),
+        default=1.0,
+        metavar="P",
+        help="exit 1 when fewer than this fraction of the runs pass (default 1.0: all must pass)",
+    )
+    campaign.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        default=None,
+        help="run the campaign on this existing dask.distributed scheduler",
+    )
+    campaign.add_argument(
+        "--connect-timeout",
+        type=finite_float(0.1, 3600.0),
+        default=10.0,
+        metavar="S",
+        help="seconds to wait for the scheduler (default 10)",
+    )
+    campaign.add_argument(
+        "--fresh",
+        action="store_true",
+        help="start over: forget the runs an interrupted campaign journaled in --out",
+    )
     add_scenario_options(campaign)
     add_run_settings(campaign)
     campaign.set_defaults(handler=cmd_campaign)
@@ -72,7 +117,8 @@ def cmd_campaign(args) -> int:
 
     if args.rerun is not None:
         check_rrd_output(args.rerun, "--rerun")
-    scenario = load_scenario(args.scenario, scenario_overrides(args))
+    overrides = scenario_overrides(args)
+    scenario = load_scenario(args.scenario, overrides)
     if scenario.requirements is None:
         raise ConfigurationError(
             f"requirements: missing in {args.scenario}; a campaign needs a "
@@ -87,6 +133,10 @@ def cmd_campaign(args) -> int:
         from ..graph.runner import run_campaign_case
 
         runner, engine = functools.partial(run_campaign_case, settings=settings), "ros-graph"
+        if args.scheduler is not None:  # a dask worker's task thread may not install signal handlers
+            from ..campaign.isolated import MainThread
+
+            runner = MainThread(runner, ros=True)
     else:
         runner, engine = (
             functools.partial(simulate, settings=settings, history=bool(args.rerun)),
@@ -95,13 +145,31 @@ def cmd_campaign(args) -> int:
     jobs = default_jobs() if args.jobs == 0 else args.jobs
     out = args.out or default_out_dir(args.scenario)
     progress = None if args.no_progress else ProgressBar(args.runs, f"campaign {scenario.name}")
-    result = run_campaign(scenario, args.runs, jobs, runner=runner, engine=engine, progress=progress)
-    write_report(result, out)
-    print(f"{result.summary_line()}; report in {out}")
+    result = run_campaign(
+        scenario,
+        args.runs,
+        jobs,
+        runner=runner,
+        engine=engine,
+        progress=progress,
+        out=out,
+        fresh=args.fresh,
+        scheduler=args.scheduler,
+        connect_timeout=args.connect_timeout,
+        journal_histories=bool(args.rerun),
+    )
+    result.overrides = overrides
+    sys.stderr.write(
+        f"siad-sim campaign: {result.computed_runs} run(s) computed, {result.resumed} resumed"
+        f"{' from ' + out if result.resumed else ''} [{engine} engine, {result.where}, "
+        f"{result.jobs} worker(s), {result.wall_time_s:.1f} s]\n"
+    )
+    write_report(result, out, args.require_pass_rate)
+    print(f"{result.summary_line(args.require_pass_rate)}; report in {out}")
     if args.rerun is not None:
         written = write_rerun(result, args.rerun)
         print(
             f"  Rerun recording {args.rerun}: {written.drawn} of {written.runs} runs drawn "
             f"({written.failed} failed), {written.size_bytes or 0} bytes in {written.write_time_s:.1f} s"
         )
-    return 0
+    return 0 if result.meets(args.require_pass_rate) else 1
