@@ -465,25 +465,25 @@ def run_campaign(
 
         load_plugin_class(scenario.base.fsw.plugin)
     journal = None
-    if out is not None:
-        from .journal import CampaignJournal
-        from .provenance import campaign_fingerprint
-
-        journal = CampaignJournal(out, campaign_fingerprint(scenario, runs, engine), runs).open(fresh)
-    rows: dict = dict(journal.rows) if journal is not None else {}
-    histories: dict = {}
-    if journal is not None:
-        for index in rows:
-            history = journal.load_history(index)
-            if history is not None:
-                histories[index] = history
-    todo = [spec for spec in specs if spec.index not in rows]
-    resumed = runs - len(todo)
     own_client = client is None and scheduler is not None
     address = scheduler
     try:
-        if own_client:
+        if own_client:  # an unreachable scheduler: exit 2 before --out is touched
             client = connect(scheduler, connect_timeout)
+        if out is not None:
+            from .journal import CampaignJournal
+            from .provenance import campaign_fingerprint
+
+            journal = CampaignJournal(out, campaign_fingerprint(scenario, runs, engine), runs).open(fresh)
+        rows: dict = dict(journal.rows) if journal is not None else {}
+        histories: dict = {}
+        if journal is not None:
+            for index in rows:
+                history = journal.load_history(index)
+                if history is not None:
+                    histories[index] = history
+        todo = [spec for spec in specs if spec.index not in rows]
+        resumed = runs - len(todo)
         if client is not None:
             jobs = cluster_workers(client)
             address = scheduler or client.scheduler_info().get("address", "dask")
