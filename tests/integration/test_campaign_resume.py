@@ -152,3 +152,20 @@ def test_another_campaign_in_the_same_folder_is_refused_unless_fresh(
     code = cli.main(argv(out, *extra, "--fresh", runs=2))  # --fresh starts over
     assert code == 0 and "2 run(s) computed, 0 resumed" in capsys.readouterr().err
     assert journaled(out) == [0, 1]
+
+
+def test_a_journal_of_an_edited_siad_sim_is_refused(tmp_path, uninterrupted, capsys):
+    """The journal names the siad-sim source it was computed with (provenance.source_sha256): a
+    journal from another source -- here its header says so -- is refused, naming the part."""
+    out = tmp_path / "edited"
+    out.mkdir()
+    header, *rows = (uninterrupted / ".runs.jsonl").read_bytes().splitlines(keepends=True)
+    entry = json.loads(header)
+    entry["parts"]["siad_sim_source_sha256"] = "0" * 64
+    entry["fingerprint"] = "1" * 64
+    (out / ".runs.jsonl").write_bytes(json.dumps(entry).encode() + b"\n" + b"".join(rows))
+    code = cli.main(argv(out))
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1, err
+    assert f"siad_sim_source_sha256 '{'0' * 64}' there" in err
+    assert "scenario_sha256" not in err  # only what differs is named

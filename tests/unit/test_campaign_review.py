@@ -29,7 +29,7 @@ from siad_sim_nodes.campaign.confidence import (
     wilson_interval,
 )
 from siad_sim_nodes.campaign.engine import evaluate
-from siad_sim_nodes.campaign.provenance import siad_sim_version, version_of
+from siad_sim_nodes.campaign.provenance import siad_sim_version, source_sha256, version_of
 from siad_sim_nodes.config.requirements import Requirements, parse_requirements
 from siad_sim_nodes.core.tables import data_path
 from siad_sim_nodes.errors import ConfigurationError
@@ -342,6 +342,20 @@ def test_the_version_of_a_tree_that_is_no_git_checkout_is_the_package_s(tmp_path
         "source": "installed package",
     }
     assert siad_sim_version()["source"] == "git checkout"  # this test runs in the checkout
+
+
+def test_the_source_hash_is_of_the_python_files_and_sees_an_edit(tmp_path):
+    """source_sha256: sha256 over (relative path, NUL, bytes) of every .py file in path order;
+    an edit that git describe --dirty cannot tell from another changes it."""
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "a.py").write_text("x = 1\n")
+    (tmp_path / "sub" / "b.py").write_text("y = 2\n")
+    (tmp_path / "notes.txt").write_text("not source")
+    by_hand = hashlib.sha256(b"a.py\0x = 1\n" + b"sub/b.py\0y = 2\n").hexdigest()
+    assert source_sha256(tmp_path) == by_hand
+    (tmp_path / "sub" / "b.py").write_text("y = 3\n")
+    assert source_sha256(tmp_path) != by_hand
+    assert len(siad_sim_version()["source_sha256"]) == 64
 
 
 def test_a_plugin_s_report_names_the_plugin_and_its_hash(tmp_path):

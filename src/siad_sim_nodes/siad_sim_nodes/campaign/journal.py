@@ -8,7 +8,8 @@ killed campaign resumes with only its missing runs.
     ...
 
 The first line is the campaign's fingerprint (provenance.campaign_fingerprint: the resolved
-scenario, seed, runs, engine, software under test, data tables and siad-sim version). Each row
+scenario, seed, runs, engine, software under test, data tables, siad-sim version and a hash of
+its Python source, so a journal written by an edited engine is not resumed). Each row
 line is written with one write() and then fsync'ed, so after a kill (SIGKILL included) the file
 holds every row whose line was completed, and at most one line cut short at its end, which is
 dropped (the file is cut back to its last complete line before anything is appended).

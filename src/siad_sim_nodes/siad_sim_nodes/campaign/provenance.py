@@ -7,7 +7,7 @@ resolved scenario, the data tables the runs read).
 - siad-sim version: `git describe --always --dirty` of the source tree the package was
   imported from, when that tree is a git checkout that tracks the package (an editable
   install); otherwise the package version, with `dirty: unknown`. `--dirty` looks at tracked
-  files only.
+  files only. Either way also `source_sha256`, a hash of the package's Python files.
 - Data tables: the packaged CSV tables the runs read (the aeroshell's static table, the SIAD's
   when there is one, the C_mq table, the large-alpha shape table with the `newtonian` static
   model) and the atmosphere table when the atmosphere is tabulated. None of those choices is
@@ -80,10 +80,24 @@ def version_of(package_dir: Path) -> dict:
     return {"version": version, "git_describe": None, "dirty": "unknown", "source": "installed package"}
 
 
+def source_sha256(package_dir: Path) -> str:
+    """sha256 over every .py file of the package in PACKAGE_DIR (its path relative to the
+    package, NUL, its bytes; in path order). `git describe --dirty` says only *that* a tree is
+    modified; this says how, so a resumed campaign can tell an edited engine from the one that
+    computed its journaled runs."""
+    digest = hashlib.sha256()
+    for path in sorted(p for p in package_dir.rglob("*.py") if "__pycache__" not in p.parts):
+        digest.update(path.relative_to(package_dir).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
 @functools.cache
 def siad_sim_version() -> dict:
-    """version_of the siad_sim_nodes that runs (module docstring); once per process."""
-    return version_of(Path(__file__).resolve().parents[1])
+    """version_of the siad_sim_nodes that runs (module docstring) and its source_sha256; once
+    per process."""
+    package_dir = Path(__file__).resolve().parents[1]
+    return {**version_of(package_dir), "source_sha256": source_sha256(package_dir)}
 
 
 def version_text(version: dict) -> str:
@@ -178,5 +192,6 @@ def campaign_fingerprint(scenario, runs: int, engine: str) -> dict:
         "software_sha256": software["fingerprint_sha256"],
         "tables_sha256": canonical_sha256([t["sha256"] for t in data_tables(scenario.base)]),
         "siad_sim": siad_sim_version()["git_describe"] or siad_sim_version()["version"],
+        "siad_sim_source_sha256": siad_sim_version()["source_sha256"],
     }
     return {"sha256": canonical_sha256(parts), "parts": parts}

@@ -23,7 +23,8 @@ What a reviewer signs (summary.json keys, and sections of report.md):
                                   one-sided 95 % Clopper-Pearson lower bound (confidence.py)
     requirements                  [{id, key, text, failed_runs}]
     software_under_test           the flight software and its sha256 fingerprint
-    siad_sim_version              git describe, or the package version (provenance.py)
+    siad_sim_version              git describe, or the package version, and the sha256 of the
+                                  package's Python source (provenance.py)
     inputs, data_tables           sha256 of the scenario file, the files it names, the resolved
                                   scenario and every data table the runs read
     failed_run_files              the reproducing scenario of every failed run
@@ -314,6 +315,7 @@ def to_markdown(summary: dict, scenario=None) -> str:
             f"| fingerprint (sha256) | `{software['fingerprint_sha256'] or '-'}` |",
             f"| siad-sim | {version['git_describe'] or version['version']} "
             f"({version['source']}; dirty: {str(version['dirty']).lower()}) |",
+            f"| siad-sim source (sha256 of its .py files) | `{version.get('source_sha256') or '-'}` |",
             "",
             "## Inputs (sha256)",
             "",
