@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 import pickle
+import socket
 import subprocess
 import sys
 import tempfile
@@ -44,7 +45,10 @@ class MainThread:
         if self.ros:
             from ..graph.rosenv import ros_environment
 
-            env = ros_environment(env)
+            try:
+                env = ros_environment(env)
+            except RuntimeError as exc:  # this worker has no built ROS messages
+                raise ConfigurationError(f"run {spec.index} on {socket.gethostname()}: {exc}") from None
         with tempfile.TemporaryDirectory(prefix="siad-campaign-run-") as tmp:
             call, result = Path(tmp) / "call.pkl", Path(tmp) / "result.pkl"
             call.write_bytes(pickle.dumps((self.runner, spec)))
