@@ -169,3 +169,30 @@ def test_a_journal_of_an_edited_siad_sim_is_refused(tmp_path, uninterrupted, cap
     assert code == 2 and err.count("\n") == 1, err
     assert f"siad_sim_source_sha256 '{'0' * 64}' there" in err
     assert "scenario_sha256" not in err  # only what differs is named
+
+
+def test_a_second_campaign_into_a_folder_in_use_is_refused(tmp_path, uninterrupted):
+    """While one campaign holds DIR's journal, another into DIR is refused (exit 2) instead of
+    interleaving runs; the lock goes with the first (close, or however its process ends), and a
+    refused open leaves no lock behind."""
+    from siad_sim_nodes.campaign.journal import CampaignJournal
+    from siad_sim_nodes.errors import UsageError
+
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / ".runs.jsonl").write_bytes((uninterrupted / ".runs.jsonl").read_bytes())
+    header = json.loads((out / ".runs.jsonl").read_bytes().splitlines()[0])
+    fingerprint = {"sha256": header["fingerprint"], "parts": header["parts"]}
+    first = CampaignJournal(out, fingerprint, RUNS).open()
+    try:
+        with pytest.raises(UsageError, match="another campaign is writing there now"):
+            CampaignJournal(out, fingerprint, RUNS).open()
+        assert cli.main(argv(out)) == 2
+    finally:
+        first.close()
+    other = {"sha256": "0" * 64, "parts": {**header["parts"], "seed": 1}}
+    with pytest.raises(UsageError, match="holds runs of another campaign"):
+        CampaignJournal(out, other, RUNS).open()
+    again = CampaignJournal(out, fingerprint, RUNS).open()  # neither refusal kept the lock
+    assert sorted(again.rows) == list(range(RUNS))
+    again.close()

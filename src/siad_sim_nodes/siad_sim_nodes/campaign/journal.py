@@ -19,6 +19,9 @@ resumed campaign's rows, and its runs.csv, are byte-identical to an uninterrupte
 With `--rerun`, the in-process engine's per-run histories go to DIR/.histories/run-NNNNN.npz
 (written atomically before the run's row), so a resumed campaign still draws every run.
 
+While a campaign runs it holds a lock on DIR/.lock (flock): a second campaign into the same DIR
+is refused (UsageError, exit 2) rather than interleaving its runs with the first's.
+
 A journal whose fingerprint differs (another scenario, other runs or seeds, another engine or
 software) is refused (UsageError, exit 2) unless the campaign starts over (`--fresh`), which
 removes the journal, the histories and the failed-run files.
@@ -36,6 +39,7 @@ import numpy as np
 from ..errors import UsageError
 
 NAME = ".runs.jsonl"
+LOCK = ".lock"
 HISTORIES = ".histories"
 MAGIC = "siad-sim campaign"
 VERSION = 1
@@ -54,6 +58,7 @@ class CampaignJournal:
         self.rows: dict[int, dict] = {}  # run index -> row, read back or appended
         self.appended = 0
         self._handle = None
+        self._lock_handle = None
 
     # --- opening -----------------------------------------------------------------------------
 
@@ -67,6 +72,7 @@ class CampaignJournal:
         """Read back the finished rows (unless FRESH) and open the journal for appending."""
         try:
             self.out.mkdir(parents=True, exist_ok=True)
+            self._lock()
             if fresh:
                 self.clear()
             data = self.path.read_bytes() if self.path.exists() else b""
@@ -90,7 +96,26 @@ class CampaignJournal:
                 f"{self.option} {self.out}: cannot write ({exc.strerror or exc}); "
                 "accepted is a writable folder"
             ) from None
+        except BaseException:  # refused (another campaign's journal): the lock goes too
+            self.close()
+            raise
         return self
+
+    def _lock(self) -> None:
+        """Hold DIR/.lock (flock, released by the kernel however this process ends) while the
+        journal is open: two campaigns appending to one journal would interleave their runs."""
+        import fcntl
+
+        self._lock_handle = open(self.out / LOCK, "ab")
+        try:
+            fcntl.flock(self._lock_handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._lock_handle.close()
+            self._lock_handle = None
+            raise UsageError(
+                f"{self.option} {self.out}: another campaign is writing there now; accepted is a "
+                "folder no running campaign uses (wait for it, or choose another --out)"
+            ) from None
 
     def _fingerprint_fields(self) -> dict:
         return {"fingerprint": self.fingerprint["sha256"], "parts": self.fingerprint["parts"]}
@@ -188,11 +213,14 @@ class CampaignJournal:
                 shutil.rmtree(folder)
 
     def close(self) -> None:
-        if self._handle is not None:
-            try:
+        try:
+            if self._handle is not None:
                 self._handle.close()
-            finally:
-                self._handle = None
+        finally:
+            self._handle = None
+            if self._lock_handle is not None:
+                self._lock_handle.close()  # releases the flock
+                self._lock_handle = None
 
 
 def _fsync_dir(path: Path) -> None:
