@@ -188,7 +188,9 @@ class FswSocket:
             alive()
             # every publisher the supervisor's graph shows, but the supervisor's own start gate
             publishers = {
-                t: sum(1 for i in self.node.get_publishers_info_by_topic(t) if i.node_name != "siad_supervisor")
+                t: sum(
+                    1 for i in self.node.get_publishers_info_by_topic(t) if i.node_name != "siad_supervisor"
+                )
                 for t in owed
             }
             matched = supervisor.recorder_publishers
