@@ -17,13 +17,15 @@ setup:
 run: setup
 	tools/env.sh .venv/bin/siad-sim run $(RUN_ARGS)
 
-# The whole suite, every tier (what CI runs, through .ci/run).
+# The whole suite, every tier (what CI runs, through .ci/run), on 2 pytest-xdist workers:
+# tests are independent (each graph test in its own ROS domain); PYTEST_ARGS="-n 0" runs serially.
 test: setup
-	tools/env.sh .venv/bin/python -m pytest -q $(PYTEST_ARGS) tests
+	tools/env.sh .venv/bin/python -m pytest -q -n 2 $(PYTEST_ARGS) tests
 
-# The quick loop: the unit tier (core, pure modules, command-line errors in-process).
+# The quick loop: the unit tier (core, pure modules, command-line errors in-process) without
+# its few `slow` tests (those run in `make test`).
 test-fast: setup
-	tools/env.sh .venv/bin/python -m pytest -q $(PYTEST_ARGS) tests/unit
+	tools/env.sh .venv/bin/python -m pytest -q -n 2 -m "not slow" $(PYTEST_ARGS) tests/unit
 
 lint: setup
 	$(RUFF) check $(RUFF_CONFIG) $(LINT_PATHS)

@@ -27,14 +27,34 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(getattr(pytest.mark, marker))
 
 
+TEST_DOMAINS = range(1, 50)
+"""Domains of tests that join a domain themselves; automatic `siad-sim run`s use 50-101."""
+
+
 @pytest.fixture
 def ros_domain(monkeypatch):
-    """A ROS_DOMAIN_ID no other test of this session uses, with localhost-only discovery.
+    """A ROS_DOMAIN_ID no other test on this machine uses, with localhost-only discovery.
 
-    Domains 1..49 are spread by process id so that parallel pytest sessions (and xdist
-    workers) on one machine are unlikely to meet; automatic `siad-sim run`s use 50-101.
-    """
-    domain = 1 + (os.getpid() * 7 + next(_domains)) % 49
+    Held by a test lock file beside the runs' domain locks (LOCK_DIRECTORY/test-ID.lock), so
+    that xdist workers and parallel pytest sessions never meet, while a `siad-sim run
+    --ros-domain ID` of the test can still take the run lock of the same id."""
+    import fcntl
+
+    from siad_sim_nodes.graph.domains import LOCK_DIRECTORY
+
+    LOCK_DIRECTORY.mkdir(exist_ok=True)
+    start = (os.getpid() * 7 + next(_domains)) % len(TEST_DOMAINS)
+    for i in range(len(TEST_DOMAINS)):
+        domain = TEST_DOMAINS[(start + i) % len(TEST_DOMAINS)]
+        handle = open(LOCK_DIRECTORY / f"test-{domain}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            break
+        except OSError:
+            handle.close()
+    else:
+        pytest.fail(f"no free ROS domain in {TEST_DOMAINS.start}-{TEST_DOMAINS.stop - 1}")
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    return domain
+    yield domain
+    handle.close()

@@ -77,7 +77,7 @@ def test_the_node_s_parameters_are_read_only_with_the_schema_s_range(context):
         node.destroy_node()
 
 
-def test_a_node_process_exits_2_with_one_line():
+def test_a_node_process_exits_2_with_one_line(ros_domain):
     argv = [
         sys.executable,
         "-m",
@@ -87,7 +87,7 @@ def test_a_node_process_exits_2_with_one_line():
         "-p",
         "cmq_scale:=11.0",
     ]
-    env = {**os.environ, "ROS_DOMAIN_ID": "98"}
+    env = {**os.environ, "ROS_DOMAIN_ID": str(ros_domain)}
     done = subprocess.run(argv, capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode == 2, (done.stdout, done.stderr)
     lines = [line for line in done.stderr.splitlines() if line.strip()]

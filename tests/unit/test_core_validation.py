@@ -191,8 +191,12 @@ def test_only_the_exact_nu_solves_eq_11():
 
 @pytest.mark.parametrize(
     "shot",
-    [dict(ISSUE, cmq=0.0), OTHER_SHOTS["heavier-model"], OTHER_SHOTS["full-scale-mars"], LONG_SHOT],
-    ids=["issue-cmq0", "heavier-model", "full-scale-mars", "long-shot"],
+    [
+        pytest.param(dict(ISSUE, cmq=0.0), id="issue-cmq0"),
+        pytest.param(OTHER_SHOTS["heavier-model"], id="heavier-model"),
+        pytest.param(OTHER_SHOTS["full-scale-mars"], id="full-scale-mars"),
+        pytest.param(LONG_SHOT, id="long-shot", marks=pytest.mark.slow),  # 15-17 s
+    ],
 )
 def test_error_is_eulers_phase_error(shot):
     """Measured error / predicted (module docstring) is 0.92-0.99 on these shots: the
@@ -215,6 +219,7 @@ def test_error_halves_with_the_step():
     assert coarse / fine == pytest.approx(2.0, rel=0.05)
 
 
+@pytest.mark.slow  # 15-37 s
 def test_long_shot_within_tolerance_at_the_default_step():
     assert solve_numerically(BallisticRangeProblem(**LONG_SHOT)).max_abs_error_deg < TOLERANCE_DEG
 

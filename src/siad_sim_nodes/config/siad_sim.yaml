@@ -152,7 +152,6 @@ siad_deploy_logic:
     - /deploy/status=3
     - /vehicle/events=2
     - /lockstep/ack=2
-    use_sim_time: true
     plugin: builtin
     plugin_params: '{}'
 siad_recorder:
