@@ -53,6 +53,25 @@ def test_plugin_external_node_and_in_process_engine_give_the_same_steps(tmp_path
 
 
 @pytest.mark.slow
+def test_a_node_written_from_the_interface_document_alone_runs_in_lockstep(tmp_path):
+    """tests/fixtures/fsw/blind_node.py: plain rclpy, written from docs/fsw_interface.md by
+    someone who had not read the code; it worked at its first run. Its rule is the example
+    team's without the 2-tick Mach confirmation, so its SIAD command comes earlier (measured:
+    step 725 against 730) and its parachute at the same step (2150)."""
+    done, summary = run_json(
+        tmp_path, "blind", "--fsw-command", f"{sys.executable} {FIXTURES / 'blind_node.py'}"
+    )
+    assert done.returncode == 0, summary["fault"]
+    assert summary["status"] == "ok" and summary["recording_complete"]
+    assert summary["fsw"]["kind"] == "external" and summary["fsw"]["mode"] == "lockstep"
+    steps = command_steps(summary)
+    assert [c for c, _ in steps] == ["SIAD_DEPLOY", "PARACHUTE_DEPLOY"]
+    plugin = [(c.command, c.step) for c in simulate(load_scenario(SCENARIO).nominal()).commands]
+    assert steps[0][1] < plugin[0][1] and steps[1][1] == plugin[1][1]
+    assert all(c["latency_steps"] == 1 for c in summary["fsw"]["commands"])
+
+
+@pytest.mark.slow
 def test_a_graph_campaign_of_the_plugin_equals_the_in_process_one(tmp_path):
     for engine in ("in-process", "graph"):
         args = ["campaign", SCENARIO, "--runs", "2", "--out", tmp_path / engine, "--no-progress"]

@@ -7,7 +7,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from helpers import run_cli
+from helpers import ROOT, run_cli
 
 pytestmark = pytest.mark.slow
 
@@ -57,3 +57,28 @@ def test_a_changed_threshold_is_reported(nominal_run, tmp_path):
     differences = json.loads(result.stdout)["replay"]["differences"]
     assert [d["command"] for d in differences] == ["PARACHUTE_DEPLOY"]
     assert differences[0]["replayed"]["step"] < differences[0]["recorded"]["step"]
+
+
+def test_a_team_plug_in_replays_its_own_run_and_differs_from_the_builtin(nominal_run, tmp_path):
+    """--fsw SPEC with --replay-sensors: the example team's rule (examples/team_fsw, installed
+    by the set-up) replayed on the sensors of its own graph run gives the recorded commands;
+    on the built-in logic's nominal run it opens the parachute elsewhere (a reported difference:
+    the team rule waits for sensed Mach < 2.2, the built-in one opens at its window)."""
+    scenario = ROOT / "scenarios" / "fsw" / "team_rule_tc.yaml"
+    team_run = tmp_path / "team"
+    result = run_cli("run", scenario, "--out", team_run, "--no-rrd", "--json", timeout=400)
+    assert result.returncode == 0, result.stderr
+    spec = "team_fsw.rule:TeamRule"
+    replay = run_cli(
+        "run", scenario, "--replay-sensors", team_run / "bag", "--fsw", spec,
+        "--out", tmp_path / "replay_team", "--no-rrd", "--json", timeout=400,
+    )  # fmt: skip
+    assert replay.returncode == 0, replay.stderr
+    summary = json.loads(replay.stdout)["replay"]
+    assert summary["differences"] == [] and len(summary["replayed_commands"]) == 2
+    other = run_cli(
+        "run", scenario, "--replay-sensors", nominal_run / "bag", "--fsw", spec,
+        "--out", tmp_path / "replay_nominal", "--no-rrd", "--json", timeout=400,
+    )  # fmt: skip
+    assert other.returncode == 1, other.stderr
+    assert json.loads(other.stdout)["replay"]["differences"]
