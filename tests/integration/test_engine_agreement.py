@@ -6,8 +6,8 @@ SIADs (a test, on sweeps of at least 100 values each)." The graph integrates wit
 stepper's PitchSegmentIntegrator unchanged (tests/ros/test_graph.py holds graph and core to
 1.5e-6 Mach), so the three in-process engines stand for the four here.
 
-Each of the four parameterizations is swept over 101 values, both SIADs: 202 cases per
-test, 808 in all. Per case:
+Each of the four parameterizations is swept over 101 values for each SIAD: 101 cases per
+test, eight tests, 808 cases in all. Per case:
 - batch: run_batch over all cases of the sweep at once;
 - reference: core.pitch.integrate_pitch (solve_ivp RK45, exact crossings) on the run_case
   trajectory, stopped 1.5 s (three half-periods) after the later of the batch engine's two
@@ -118,11 +118,11 @@ def difference(a, b):
 
 @pytest.mark.slow
 @pytest.mark.timeout(1800)
+@pytest.mark.parametrize("siad", SIADS)  # one SIAD per test: eight tests balance over xdist workers
 @pytest.mark.parametrize("parameter", list(SWEEPS))
-def test_engines_agree_on_a_dense_sweep(parameter, trajectories):
+def test_engines_agree_on_a_dense_sweep(parameter, siad, trajectories):
     configs = [
         CaseConfig(siad=siad, damping=DampingParameterization(**{parameter: float(v)}))
-        for siad in SIADS
         for v in SWEEPS[parameter]
     ]
     batch = run_batch(configs)
@@ -142,5 +142,5 @@ def test_engines_agree_on_a_dense_sweep(parameter, trajectories):
                 failures.append(
                     f"{config.siad} {parameter}={value} {name}: ref {ref[k]}, step {stp[k]}, batch {bat[k]}"
                 )
-    print(f"{parameter}: largest pairwise differences {worst}")
+    print(f"{siad} {parameter}: largest pairwise differences {worst}")
     assert not failures, "\n".join(failures[:10])

@@ -72,9 +72,17 @@ def test_every_udp_socket_of_a_run_is_on_loopback_or_multicast(tmp_path):
         processes = json.loads((out / "processes.json").read_text())
         pids = {"orchestrator": processes["orchestrator"]}
         pids.update({name: p["pid"] for name, p in processes["processes"].items()})
-        time.sleep(1.0)  # discovery settled: every participant has opened its sockets
-        table = udp_sockets()
-        found = {name: [table[i] for i in socket_inodes(pid) if i in table] for name, pid in pids.items()}
+
+        # processes.json is written once the processes are spawned: wait until each has joined
+        # DDS (opened its sockets), then let discovery settle before the final reading
+        def read():
+            table = udp_sockets()
+            return {name: [table[i] for i in socket_inodes(pid) if i in table] for name, pid in pids.items()}
+
+        while not all(read().values()) and run.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(1.0)
+        found = read()
     finally:
         run.wait(timeout=120)
     assert run.returncode == 0, run.stderr.read()

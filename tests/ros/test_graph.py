@@ -277,3 +277,17 @@ def test_bad_scenario_is_rejected_before_start(tmp_path, text, key):
     assert str(scenario) in lines[0] and key in lines[0] and "accepted" in lines[0]
     assert "Traceback" not in result.stderr
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_bench_graph_reports_both_modes_with_start_and_stop_times():
+    """The benchmark measures and asserts nothing; this checks only that it reports what
+    issue 11 asks of it: both modes, medians, start-to-step-0 and last-step-to-exit, the load."""
+    result = run_cli("bench", "graph", "--runs", "1", "--json", timeout=300)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert len(report["load_average_before"]) == 3 and report["runs_per_mode"] == 1
+    for mode in ("composed", "process-per-node"):
+        r = report["modes"][mode]
+        assert r["real_time_factor_median"] > 0 and r["steps"] > 2000
+        assert r["start_to_step0_s_median"] > 0 and r["last_step_to_exit_s_median"] > 0

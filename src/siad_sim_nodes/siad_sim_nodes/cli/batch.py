@@ -287,9 +287,9 @@ def add_commands(sub) -> None:
     graph.add_argument(
         "--runs",
         type=positive_int("a number of runs", high=100),
-        default=1,
+        default=3,
         metavar="N",
-        help="runs per mode (default 1)",
+        help="runs per mode, interleaved; medians are reported (default 3)",
     )
     graph.add_argument("--json", action="store_true", help="print one JSON object")
     graph.set_defaults(handler=cmd_bench_graph)

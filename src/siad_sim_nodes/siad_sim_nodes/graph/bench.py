@@ -17,18 +17,34 @@ from pathlib import Path
 NODES = ("clock", "trajectory", "aero", "attitude", "sensors", "deploy_logic")
 
 
+MODES = ("composed", "process-per-node")
+GOALS = {"composed": 10.0, "process-per-node": 5.0}  # issue 11's real-time factors per mode
+
+
+def _median(values):
+    values = sorted(v for v in values if v is not None)
+    if not values:
+        return None
+    mid = len(values) // 2
+    return values[mid] if len(values) % 2 else 0.5 * (values[mid - 1] + values[mid])
+
+
 def bench_graph(args) -> int:
+    """Runs the modes interleaved (composed, process per node, composed, ...) so that a load
+    that drifts during the benchmark falls on both; reports medians and the spread."""
+    import os
+
     from ..config.scenario import default_scenario
     from .orchestrator import Run, RunOptions
     from .rosenv import ensure_ros_environment
 
     ensure_ros_environment(sys.argv[1:])
     spec = default_scenario().nominal()
-    results = {}
+    runs: dict = {mode: [] for mode in MODES}
+    load_before = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="siad-bench-") as tmp:
-        for mode in ("composed", "process-per-node"):
-            runs = []
-            for i in range(max(1, args.runs)):
+        for i in range(max(1, args.runs)):
+            for mode in MODES:
                 options = RunOptions(
                     out_dir=Path(tmp) / f"{mode}-{i}",
                     quiet=True,
@@ -39,33 +55,61 @@ def bench_graph(args) -> int:
                 if summary["status"] != "ok":
                     sys.stderr.write(f"siad-sim bench graph: {mode} run failed: {summary['fault']}\n")
                     return 1
-                runs.append(summary)
-            best = max(runs, key=lambda s: s["real_time_factor"])
-            steps = best["steps"]
-            per_step = {n: (best["node_busy_s"].get(n) or 0.0) / steps * 1e6 for n in NODES}
-            results[mode] = {
-                "real_time_factor": best["real_time_factor"],
-                "sim_time_s": best["sim_time_s"],
-                "wall_time_s": best["wall_time_s"],
-                "steps": steps,
-                "wall_per_step_us": best["wall_time_s"] / steps * 1e6,
-                "callback_us_per_step": per_step,
-                "messages_per_step": sum(best["messages"].values()) / steps,
-                "processes": len(best["processes"]),
-                "all_runs_rtf": [s["real_time_factor"] for s in runs],
-            }
+                runs[mode].append(summary)
+    load_after = os.getloadavg()
+    results: dict = {
+        "runs_per_mode": max(1, args.runs),
+        "load_average_before": list(load_before),
+        "load_average_after": list(load_after),
+        "modes": {},
+    }
+    for mode, summaries in runs.items():
+        steps = summaries[0]["steps"]
+        rtf = [s["real_time_factor"] for s in summaries]
+        busy = {n: _median([(s["node_busy_s"].get(n) or 0.0) for s in summaries]) for n in NODES}
+        results["modes"][mode] = {
+            "real_time_factor_median": _median(rtf),
+            "real_time_factor_min": min(rtf),
+            "real_time_factor_max": max(rtf),
+            "goal_real_time_factor": GOALS[mode],
+            "sim_time_s": summaries[0]["sim_time_s"],
+            "steps": steps,
+            "wall_per_step_us_median": _median([s["wall_time_s"] / steps * 1e6 for s in summaries]),
+            "callback_us_per_step_median": {n: busy[n] / steps * 1e6 for n in NODES},
+            "messages_per_step": sum(summaries[0]["messages"].values()) / steps,
+            "processes": len(summaries[0]["processes"]),
+            # start: from the orchestrator's start (processes not yet spawned) to step 0
+            "start_to_step0_s_median": _median([s["timing"]["to_step0_s"] for s in summaries]),
+            "last_step_to_exit_s_median": _median([s["timing"]["shutdown_s"] for s in summaries]),
+            "total_wall_s_median": _median([s["total_wall_time_s"] for s in summaries]),
+            "all_runs_rtf": rtf,
+        }
     if args.json:
         print(json.dumps(results))
         return 0
-    print("siad-sim bench graph: nominal isotensoid run (default scenario), 100 Hz physics")
-    for mode, r in results.items():
+    n = results["runs_per_mode"]
+    print(
+        f"siad-sim bench graph: nominal isotensoid run (default scenario), 100 Hz physics, "
+        f"{n} run(s) per mode, interleaved; medians"
+    )
+    print(
+        "  load average (1/5/15 min) before "
+        + "/".join(f"{x:.2f}" for x in load_before)
+        + ", after "
+        + "/".join(f"{x:.2f}" for x in load_after)
+    )
+    for mode, r in results["modes"].items():
         print(
-            f"  {mode:17} real-time factor {r['real_time_factor']:5.1f}  "
-            f"({r['sim_time_s']:.1f} s of flight in {r['wall_time_s']:.2f} s, {r['steps']} steps, "
-            f"{r['processes']} processes, {r['messages_per_step']:.1f} messages/step)"
+            f"  {mode:17} real-time factor {r['real_time_factor_median']:5.1f} "
+            f"(min {r['real_time_factor_min']:.1f}, max {r['real_time_factor_max']:.1f}; goal "
+            f"{r['goal_real_time_factor']:g})  {r['sim_time_s']:.1f} s of flight, {r['steps']} steps, "
+            f"{r['processes']} processes, {r['messages_per_step']:.1f} messages/step"
         )
-        busy = r["callback_us_per_step"]
-        parts = "  ".join(f"{n} {busy[n]:.0f}" for n in NODES)
-        rest = r["wall_per_step_us"]
-        print(f"    per step: wall {rest:.0f} us; in callbacks (us): {parts}")
+        busy = r["callback_us_per_step_median"]
+        parts = "  ".join(f"{name} {busy[name]:.0f}" for name in NODES)
+        print(f"    per step: wall {r['wall_per_step_us_median']:.0f} us; in callbacks (us): {parts}")
+        print(
+            f"    start to step 0 {r['start_to_step0_s_median']:.2f} s (goal 2), last step to exit "
+            f"{r['last_step_to_exit_s_median']:.2f} s (goal 1), whole run {r['total_wall_s_median']:.2f} s"
+        )
     return 0

@@ -91,12 +91,24 @@ def build_summary(
                 "sensed_alpha_deg": _nan_to_none(math.degrees(e.alpha)) if e.event in (1, 3) else None,
             }
         )
-    status = "ok" if fault is None else ("interrupted" if run.interrupted else "fault")
     counts_match = (
         bool(recorded)
         and bool(published)
         and all(recorded.get(t, 0) == n for t, n in published.items() if t in topics.TYPES)
     )
+    if fault is None and not counts_match:
+        # a run whose recording lost messages is not a good run, whatever else went right
+        short = [
+            f"{t} {recorded.get(t, 0)} of {n}"
+            for t, n in sorted(published.items())
+            if t in topics.TYPES and recorded.get(t, 0) != n
+        ]
+        fault = "the recording is incomplete: siad_recorder wrote " + (
+            ", ".join(short) if short else "nothing"
+        )
+        if recording_error:
+            fault += f" ({recording_error})"
+    status = "ok" if fault is None else ("interrupted" if run.interrupted else "fault")
     return {
         "status": status,
         "fault": fault,
