@@ -11,6 +11,11 @@ contents):
   ("billion laughs"); no siad-sim file needs them;
 - nesting deeper than `max_depth` (default 32) or more than `max_nodes` nodes (default
   100 000), which would otherwise exhaust the recursion limit or the memory;
+- explicit tags other than the plain types' (`!!str`, `!!int`, `!!float`, `!!bool`,
+  `!!null`, `!!seq`, `!!map`): `!!binary`, `!!timestamp`, `!!set`, `!!python/...` and local
+  tags make values no siad-sim file holds;
+- values Python cannot hold: integers of more than 4300 digits, dates such as 2001-99-99,
+  `!!float x` (the message names the line, never the value);
 - invalid YAML (with the line number only).
 """
 
@@ -26,6 +31,9 @@ from .errors import ConfigurationError
 MAX_BYTES = 1 << 20
 MAX_DEPTH = 32
 MAX_NODES = 100_000
+PLAIN_TAGS = frozenset(
+    f"tag:yaml.org,2002:{name}" for name in ("str", "int", "float", "bool", "null", "seq", "map")
+) | {"!"}
 
 
 class _Refused(Exception):
@@ -43,6 +51,13 @@ def _bounded_loader(max_depth: int, max_nodes: int):
             if self.check_event(yaml.AliasEvent):
                 mark = self.peek_event().start_mark
                 raise _Refused(f"an alias at line {mark.line + 1}; aliases (*name) are not accepted")
+            event = self.peek_event()
+            tag = getattr(event, "tag", None)
+            if tag is not None and tag not in PLAIN_TAGS:
+                raise _Refused(
+                    f"an explicit tag at line {event.start_mark.line + 1}; accepted are plain "
+                    "values (no tags but !!str, !!int, !!float, !!bool, !!null, !!seq, !!map)"
+                )
             self.nodes += 1
             if self.nodes > max_nodes:
                 raise _Refused(f"more than {max_nodes} YAML nodes")
@@ -82,8 +97,9 @@ def load_yaml_text(
         raise ConfigurationError(
             f"{where}: not UTF-8 (byte {exc.start}); accepted is a UTF-8 YAML text file"
         ) from None
-    loader = _bounded_loader(max_depth, max_nodes)(decoded)
+    loader = None
     try:
+        loader = _bounded_loader(max_depth, max_nodes)(decoded)  # its reader checks the characters
         return loader.get_single_data()
     except _Refused as exc:
         raise ConfigurationError(f"{where}: {exc}; accepted is plain YAML") from None
@@ -93,8 +109,16 @@ def load_yaml_text(
         raise ConfigurationError(f"{where}: not valid YAML{at}; accepted is a YAML mapping") from None
     except RecursionError:
         raise ConfigurationError(f"{where}: nesting too deep; accepted is plain YAML") from None
+    except (ValueError, TypeError, ArithmeticError, LookupError):  # int("9" * 5000), a bad date, !!int ""
+        line = loader.line + 1 if loader is not None else None
+        at = f" near line {line}" if line is not None else ""
+        raise ConfigurationError(
+            f"{where}: a value that cannot be read{at} (a number of more than 4300 digits, an "
+            "impossible date, ...); accepted is plain YAML"
+        ) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def load_yaml_file(

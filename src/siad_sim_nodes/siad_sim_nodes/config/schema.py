@@ -26,12 +26,12 @@ resolved run is assembled (config.scenario), by the same code the nodes run.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
 from ..errors import ConfigurationError
+from .values import finite, key_name, short
 
 SIAD_TYPES = ("isotensoid", "tension_cone", "none")
 SIAD_ALIASES = {"iso": "isotensoid", "tc": "tension_cone"}
@@ -124,14 +124,14 @@ class Param:
             self._fail(value, where)
         kind = self.kind
         if kind in ("float", "int"):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            # finite first: an int beyond a float's range, NaN and infinities never reach math;
+            # the range is compared exactly (Python compares int with float exactly), so that
+            # 2**63 is out of a range that ends at 2**63 - 1, although both round to one float
+            if not finite(value) or not self._in_range(value):
                 self._fail(value, where)
             if kind == "int" and not (isinstance(value, int) or float(value).is_integer()):
                 self._fail(value, where)
-            number = float(value)
-            if not math.isfinite(number) or not self._in_range(number):
-                self._fail(value, where)
-            return int(value) if kind == "int" else number
+            return int(value) if kind == "int" else float(value)
         if kind == "bool":
             if not isinstance(value, bool):
                 self._fail(value, where)
@@ -160,7 +160,7 @@ class Param:
             return check_faults(value, f"{where}{self.key}")
         raise AssertionError(f"unknown parameter kind {kind!r}")
 
-    def _in_range(self, x: float) -> bool:
+    def _in_range(self, x: float | int) -> bool:
         if self.low is not None and (x <= self.low if self.low_open else x < self.low):
             return False
         return self.high is None or (x < self.high if self.high_open else x <= self.high)
@@ -190,8 +190,7 @@ def _g(x: float) -> str:
 
 
 def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
+    return short(value)
 
 
 def check_faults(value: Any, key: str) -> list[dict]:
@@ -210,11 +209,13 @@ def check_faults(value: Any, key: str) -> list[dict]:
             raise ConfigurationError(f"{where}: accepted is a mapping with keys {', '.join(FAULT_KEYS)}")
         for name in item:
             if name not in FAULT_KEYS:
-                raise ConfigurationError(f"{where}.{name}: unknown key; accepted are {', '.join(FAULT_KEYS)}")
+                raise ConfigurationError(
+                    f"{where}.{key_name(name)}: unknown key; accepted are {', '.join(FAULT_KEYS)}"
+                )
         for required in ("kind", "channel", "start_s"):
             if required not in item:
                 raise ConfigurationError(
-                    f"{where}.{required}: missing; a fault needs kind, channel and start_s"
+                    f"{where}.{required}: missing; accepted is a fault with kind, channel and start_s"
                 )
         window = {
             name: FAULT_FIELDS[name].check(item.get(name, FAULT_FIELDS[name].default), f"{where}.")

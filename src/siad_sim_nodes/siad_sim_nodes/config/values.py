@@ -13,8 +13,33 @@ from ..errors import ConfigurationError
 
 
 def short(value: Any) -> str:
-    text = repr(value)
+    """VALUE for a one-line message: its repr, at most 60 characters. Safe for any value a
+    file can hold: nested too deep to repr, integers beyond Python's int-to-text limit."""
+    try:
+        text = repr(value)
+    except RecursionError:
+        return f"<a {type(value).__name__} nested too deeply>"
+    except ValueError:  # an int of more than sys.get_int_max_str_digits() digits
+        return f"<an integer of {value.bit_length()} bits>" if isinstance(value, int) else "<a value>"
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def key_name(name: Any) -> str:
+    """A mapping key as shown in a message: itself if it is plain printable text, else its
+    short repr (a key can be anything in YAML: newlines, control characters, numbers, ...)."""
+    if isinstance(name, str) and name.isprintable() and 0 < len(name) <= 60:
+        return name
+    return short(name)
+
+
+def finite(value: Any) -> bool:
+    """VALUE is an int or float (not a bool) that a float holds finitely."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an int too large for a float
+        return False
 
 
 def mapping(value: Any, key: str, allowed: Iterable[str]) -> dict:
@@ -29,9 +54,7 @@ def mapping(value: Any, key: str, allowed: Iterable[str]) -> dict:
         )
     for name in value:
         if name not in allowed:
-            where = f"{key}.{name}" if key else str(name)
-            if len(where) > 200:  # a key can be anything in YAML; keep the line short
-                where = where[:197] + "..."
+            where = f"{key}.{key_name(name)}" if key else key_name(name)
             raise ConfigurationError(f"{where}: unknown key; accepted are {', '.join(allowed)}")
     return value
 
@@ -46,7 +69,7 @@ def number(
 ) -> float | None:
     if value is None and nullable:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if not finite(value):
         raise ConfigurationError(
             f"{key}={short(value)}: accepted is a finite number" + (" or null" if nullable else "")
         )
