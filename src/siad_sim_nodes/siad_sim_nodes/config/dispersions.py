@@ -120,11 +120,11 @@ def parse_distribution(path: str, spec: dict, key: str, base) -> Distribution:
                 )
         if low is None or high is None:
             raise ConfigurationError(
-                f"{key}.{'min' if low is None else 'max'}: missing; dist uniform needs min and max"
+                f"{key}.{'min' if low is None else 'max'}: missing; accepted for dist uniform are min and max"
             )
         return Distribution(path, dist, low, high)
     if "sigma" not in spec:
-        raise ConfigurationError(f"{key}.sigma: missing; dist normal needs sigma >= 0")
+        raise ConfigurationError(f"{key}.sigma: missing; accepted for dist normal is sigma >= 0")
     sigma = number(spec["sigma"], f"{key}.sigma")
     if sigma < 0.0:
         raise ConfigurationError(f"{key}.sigma={sigma:g}: accepted is a number >= 0")
@@ -134,14 +134,14 @@ def parse_distribution(path: str, spec: dict, key: str, base) -> Distribution:
         mean = _nominal(base, path)
         if mean is None:
             raise ConfigurationError(
-                f"{key}.mean: missing; {path} has no nominal value "
-                "(null), so the normal distribution needs a mean"
+                f"{key}.mean: missing; {path} has no nominal value (null), so accepted for "
+                "dist normal is an explicit mean"
             )
         mean = float(mean)
     low = lo_domain if low is None else low
     high = hi_domain if high is None else high
     if not low <= mean <= high:
-        raise ConfigurationError(f"{key}.mean={mean:g}: outside [{low:g}, {high:g}]")
+        raise ConfigurationError(f"{key}.mean={mean:g}: accepted is a mean inside [{low:g}, {high:g}]")
     return Distribution(path, dist, low, high, mean, sigma)
 
 
