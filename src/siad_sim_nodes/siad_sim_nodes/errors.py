@@ -47,3 +47,19 @@ class IntegrationError(SiadSimError, RuntimeError):
 
 class FlightSoftwareError(SiadSimError):
     """The flight software under test broke the interface contract (a named fault, exit 1)."""
+
+
+def one_line(text: str) -> str:
+    """TEXT as one printable line for stderr: line breaks, other control characters and lone
+    surrogates (a file name's undecodable bytes) shown as escapes, the rest kept. A message
+    quotes what the user gave (a path, a key, an option's value), which can hold any of them."""
+    out = []
+    for char in str(text):
+        code = ord(char)
+        if char.isprintable() and not 0xD800 <= code <= 0xDFFF:
+            out.append(char)
+        elif char == "\t":
+            out.append(" ")
+        else:
+            out.append(repr(char)[1:-1] if code < 0x10000 else f"\\U{code:08x}")
+    return "".join(out)

@@ -12,7 +12,7 @@ import os
 import sys
 import time
 
-from ..errors import ConfigurationError, IntegrationError, SiadSimError
+from ..errors import ConfigurationError, IntegrationError, SiadSimError, one_line
 from . import batch, campaign, case, fsw, recording, run, uq, visualization
 from .args import OneLineParser
 
@@ -46,13 +46,13 @@ def main(argv=None) -> int:
         _silence_stdout()
         return 0
     except ConfigurationError as exc:
-        sys.stderr.write(f"siad-sim {args.command}: error: {exc}\n")
+        sys.stderr.write(f"siad-sim {args.command}: error: {one_line(exc)}\n")
         return 2
     except IntegrationError as exc:
-        sys.stderr.write(f"siad-sim {args.command}: integration failed: {exc}\n")
+        sys.stderr.write(f"siad-sim {args.command}: integration failed: {one_line(exc)}\n")
         return 1
     except SiadSimError as exc:
-        sys.stderr.write(f"siad-sim {args.command}: error: {exc}\n")
+        sys.stderr.write(f"siad-sim {args.command}: error: {one_line(exc)}\n")
         return 1
     except KeyboardInterrupt:
         sys.stderr.write(f"siad-sim {args.command}: interrupted\n")
@@ -67,7 +67,7 @@ def main(argv=None) -> int:
         if os.environ.get("SIAD_SIM_DEBUG"):
             raise
         sys.stderr.write(
-            f"siad-sim {args.command}: internal error: {type(exc).__name__}: {exc} "
+            f"siad-sim {args.command}: internal error: {type(exc).__name__}: {one_line(exc)} "
             "(set SIAD_SIM_DEBUG=1 for a traceback)\n"
         )
         return 1

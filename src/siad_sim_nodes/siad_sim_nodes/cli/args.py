@@ -15,11 +15,31 @@ SIAD_CHOICES = {"iso": "isotensoid", "tc": "tension_cone", "none": None}
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """argparse that reports errors in one line, exit status 2."""
+    """argparse that reports errors in one line, exit status 2: the words it quotes (an
+    unknown option, a bad value) shown with their line breaks and control characters escaped."""
 
     def error(self, message):
-        sys.stderr.write(f"{self.prog}: error: {message}\n")
+        from ..errors import one_line
+
+        sys.stderr.write(f"{self.prog}: error: {one_line(message)}\n")
         sys.exit(2)
+
+    def parse_known_args(self, args=None, namespace=None):
+        # no process gets a NUL or a lone surrogate the file system cannot encode in its argv
+        # (undecodable bytes arrive as encodable surrogate escapes); a caller in-process can,
+        # and open() or stat() would fail with a ValueError
+        for word in sys.argv[1:] if args is None else args:
+            if not isinstance(word, str):
+                continue
+            if "\x00" in word:
+                self.error(f"argument {word!r} holds a NUL character; accepted is text without NUL")
+            try:
+                os.fsencode(word)
+            except UnicodeError:
+                self.error(
+                    f"argument {word!r} cannot be a file name; accepted is text the file system can encode"
+                )
+        return super().parse_known_args(args, namespace)
 
 
 def finite_float(low: float | None = None, high: float | None = None, what: str = "a number"):

@@ -76,6 +76,8 @@ def resolve(path: Path) -> Path:
         raise BagError(f"{path}: no such file or folder; {ACCEPTED}") from None
     except OSError as exc:
         raise BagError(f"{path}: cannot read ({exc.strerror}); {ACCEPTED}") from None
+    except ValueError:  # a NUL, or a lone surrogate the file system cannot encode
+        raise BagError(f"{path!r}: not a file name; {ACCEPTED}") from None
     if stat.S_ISREG(mode):
         return path.parent if path.name == METADATA_FILE else path
     if not stat.S_ISDIR(mode):
