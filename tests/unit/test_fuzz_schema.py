@@ -287,6 +287,7 @@ def test_yaml_random_bytes_are_a_document_or_one_line(data):
         ("a: !!float x\n", "s.yaml"),
         ("a: !!python/object:os.system x\n", "s.yaml"),
         ("a: !!binary AAAA\n", "s.yaml"),
+        ("atmosphere: {model: glenn}\nseed: 1\natmosphere: {model: tabulated}\n", "twice"),
         ("[" * 10_000 + "]" * 10_000, "nesting"),
         ("a:\n" + "".join("  " * i + "- \n" for i in range(1, 200)), "nesting"),
     ],
@@ -295,3 +296,74 @@ def test_yaml_values_python_cannot_hold_are_refused(text, what):
     with pytest.raises(ConfigurationError) as caught:
         load_yaml_text(text, "scenario s.yaml")
     refused(str(caught.value), what)
+
+
+# --- CSV tables (atmosphere.table) -------------------------------------------------------------
+
+
+def profile_lines() -> list[str]:
+    from siad_sim_nodes.core.atmosphere import GlennMarsAtmosphere
+
+    model = GlennMarsAtmosphere()
+    rows = ["# title: fuzz profile", "altitude_m,temperature_K,pressure_Pa,density_kg_m3"]
+    for h in range(0, 100_001, 10_000):
+        s = model(float(h))
+        rows.append(f"{h},{s.temperature!r},{s.pressure!r},{s.density!r}")
+    return rows
+
+
+PROFILE = profile_lines()
+CELLS = st.sampled_from(
+    ["", " ", "nan", "inf", "-inf", "1e999", "-1", "0", "x", '"', '"1,2"', "1,2", "9" * 5000, "0x10", "1_0"]
+)
+CSV_MUTATION = st.one_of(
+    st.tuples(st.just("cell"), st.integers(1, len(PROFILE) - 1), st.integers(0, 3), CELLS | ODD_TEXT),
+    st.tuples(st.just("drop"), st.integers(0, len(PROFILE) - 1)),
+    st.tuples(st.just("swap"), st.integers(2, len(PROFILE) - 1), st.integers(2, len(PROFILE) - 1)),
+    st.tuples(st.just("line"), st.integers(0, len(PROFILE)), st.text(max_size=20) | ODD_TEXT | CELLS),
+)
+
+
+def mutate_csv(lines: list[str], mutation) -> list[str]:
+    op, *rest = mutation
+    lines = list(lines)
+    if op == "cell" and rest[0] < len(lines):
+        cells = lines[rest[0]].split(",")
+        cells[min(rest[1], len(cells) - 1)] = rest[2]
+        lines[rest[0]] = ",".join(cells)
+    elif op == "drop" and rest[0] < len(lines):
+        del lines[rest[0]]
+    elif op == "swap" and max(rest) < len(lines):
+        lines[rest[0]], lines[rest[1]] = lines[rest[1]], lines[rest[0]]
+    elif op == "line":
+        lines.insert(rest[0], rest[1])
+    return lines
+
+
+@pytest.mark.timeout(120)
+@FUZZ(80)
+@given(
+    mutations=st.lists(CSV_MUTATION, max_size=3),
+    tail=st.sampled_from([b"", b"\xff\xfe", b"\x00", b"\n\n", b"1,2,3,4,5\n", b'"unclosed\n']),
+)
+def test_a_mutated_atmosphere_table_loads_or_is_refused_in_one_line(tmp_path_factory, mutations, tail):
+    folder = tmp_path_factory.mktemp("csv")
+    lines = PROFILE
+    for mutation in mutations:
+        lines = mutate_csv(lines, mutation)
+    (folder / "profile.csv").write_bytes("\n".join(lines).encode("utf-8", "surrogatepass") + b"\n" + tail)
+    data = copy.deepcopy(BASE)
+    data["atmosphere"] = {"model": "tabulated", "table": "profile.csv", "density_scale": 1.0}
+    try:
+        scenario_from_dict(data, base_dir=folder, name="fuzz").nominal()
+    except ConfigurationError as exc:
+        refused(str(exc), "atmosphere")
+
+
+@pytest.mark.parametrize("name", ["missing.csv", ".", "/dev/null"])
+def test_an_atmosphere_table_that_is_no_file_is_refused(name, tmp_path):
+    data = copy.deepcopy(BASE)
+    data["atmosphere"] = {"model": "tabulated", "table": name}
+    with pytest.raises(ConfigurationError) as caught:
+        scenario_from_dict(data, base_dir=tmp_path, name="fuzz").nominal()
+    refused(str(caught.value), "atmosphere.table")

@@ -16,6 +16,7 @@ contents):
   tags make values no siad-sim file holds;
 - values Python cannot hold: integers of more than 4300 digits, dates such as 2001-99-99,
   `!!float x` (the message names the line, never the value);
+- a key given twice in one mapping (PyYAML would keep the last silently);
 - invalid YAML (with the line number only).
 """
 
@@ -69,6 +70,23 @@ def _bounded_loader(max_depth: int, max_nodes: int):
                 return super().compose_node(parent, index)
             finally:
                 self.depth -= 1
+
+        def construct_mapping(self, node, deep=False):
+            # a key given twice: PyYAML keeps the last silently, so a scenario's second
+            # `atmosphere:` would replace the first unseen
+            seen = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    duplicate = key in seen
+                    seen.add(key)
+                except TypeError:  # an unhashable key: the constructor refuses it below
+                    continue
+                if duplicate:
+                    line = key_node.start_mark.line + 1
+                    shown = repr(key) if len(repr(key)) <= 60 else repr(key)[:57] + "..."
+                    raise _Refused(f"the key {shown} twice (again at line {line}); keys must be unique")
+            return super().construct_mapping(node, deep)
 
     return BoundedSafeLoader
 

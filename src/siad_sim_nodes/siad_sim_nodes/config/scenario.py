@@ -364,6 +364,36 @@ def builtin_values(params: dict, where: str) -> dict:
     return out
 
 
+TABLE_ACCEPTED = (
+    "accepted is a UTF-8 CSV profile with columns altitude_m, temperature_K, pressure_Pa, "
+    "density_kg_m3: altitude strictly increasing, every value finite, T, p and rho > 0"
+)
+
+
+def _atmosphere(model: str, density_scale: float, table: str | None):
+    """make_atmosphere, with any fault of the table file (missing, a folder, not UTF-8, NUL
+    bytes, bad CSV, wrong columns, non-numbers) one error naming atmosphere.table."""
+    import csv
+
+    try:
+        return make_atmosphere(model, density_scale, table)
+    except ConfigurationError as exc:
+        if table is None:
+            raise
+        reason = str(exc)
+    except UnicodeDecodeError as exc:
+        reason = f"not UTF-8 (byte {exc.start})"
+    except csv.Error as exc:  # a NUL byte, an unclosed quote
+        reason = f"not CSV ({exc})"
+    except OSError as exc:
+        reason = f"cannot read ({exc.strerror or type(exc).__name__})"
+    except (ValueError, OverflowError) as exc:  # a table too large for a field
+        reason = f"{type(exc).__name__}: {exc}"
+    reason = reason.replace(f"table {table}", "").replace(str(table), "").strip(" ,:;")
+    reason = reason if len(reason) <= 160 else reason[:157] + "..."
+    raise ConfigurationError(f"atmosphere.table={short(table)}: {reason}; {TABLE_ACCEPTED}") from None
+
+
 def build_spec(values: dict, fsw: FswSpec, name: str, index: int) -> RunSpec:
     """The RunSpec of flat VALUES: the core objects check every relation between them."""
     v = values
@@ -379,7 +409,7 @@ def build_spec(values: dict, fsw: FswSpec, name: str, index: int) -> RunSpec:
             "is tabulated"
         )
     table = v["atmosphere.table"] if v["atmosphere.model"] == "tabulated" else None
-    atmosphere = make_atmosphere(v["atmosphere.model"], v["atmosphere.density_scale"], table)
+    atmosphere = _atmosphere(v["atmosphere.model"], v["atmosphere.density_scale"], table)
     try:
         atmosphere(v["initial.altitude"])
     except ConfigurationError as exc:
