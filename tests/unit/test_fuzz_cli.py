@@ -266,3 +266,32 @@ def test_a_real_process_prints_one_line(argv):
     )
     one_line_error(result.returncode, result.stderr.decode("utf-8", "backslashreplace"))
     assert result.returncode == 2
+
+
+HOSTILE_PATHS = [
+    "x" * 300,
+    "d/" * 3000 + "x",
+    "loop",
+    "loop/inside",
+    "/dev/null/inside",
+    "dir",
+    "/proc/self/mem",
+]
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_path_argument_takes_a_hostile_path(command, pool, no_work, capsys, monkeypatch, tmp_path):
+    """Each positional of each command, given a name too long, a loop of links, a path under a
+    device, a folder or a file no command reads; the other positionals a good recording."""
+    root, paths = pool
+    monkeypatch.chdir(root)  # "loop" and "dir" are in the pool folder
+    words = tuple(command.split())
+    positionals = [a for a in LEAVES[words]._actions if not a.option_strings]
+    for index, _ in enumerate(positionals):
+        for hostile in HOSTILE_PATHS:
+            argv = list(words)
+            for other, _ in enumerate(positionals):
+                argv.append(hostile if other == index else str(root / "run"))
+            status, err = call(capsys, argv)
+            one_line_error(status, err)

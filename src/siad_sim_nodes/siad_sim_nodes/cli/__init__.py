@@ -8,6 +8,7 @@ tracebacks of unexpected errors. The sub-commands live in their own modules, eac
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 import time
@@ -16,6 +17,10 @@ from ..errors import ConfigurationError, IntegrationError, SiadSimError, one_lin
 from . import batch, campaign, case, fsw, recording, run, uq, visualization
 from .args import OneLineParser
 
+# errno values of an OSError that mean the path given was wrong (exit 2), not the system (exit 1)
+BAD_PATH_ERRNOS = frozenset(
+    (errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG, errno.ELOOP, errno.EACCES, errno.EPERM)
+)
 COMMAND_MODULES = (case, run, batch, recording, visualization, campaign, fsw, uq)
 
 
@@ -60,6 +65,18 @@ def main(argv=None) -> int:
     except RecursionError:
         sys.stderr.write(f"siad-sim {args.command}: error: input nested too deeply\n")
         return 2
+    except OSError as exc:  # a file operation no check foresaw: one line naming the file
+        where = f"{exc.filename}: " if exc.filename is not None else ""
+        reason = exc.strerror or type(exc).__name__
+        bad_input = exc.errno in BAD_PATH_ERRNOS
+        sys.stderr.write(
+            one_line(
+                f"siad-sim {args.command}: error: {where}{reason}"
+                + ("; accepted is a path that exists and can be used" if bad_input else "")
+            )
+            + "\n"
+        )
+        return 2 if bad_input else 1
     except MemoryError:
         sys.stderr.write(f"siad-sim {args.command}: error: out of memory\n")
         return 1

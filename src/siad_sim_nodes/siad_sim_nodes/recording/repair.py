@@ -16,6 +16,7 @@ dropped; the report counts them.
 from __future__ import annotations
 
 import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -169,11 +170,19 @@ def repair_bag(path: str | os.PathLike) -> RepairReport:
     the repaired files cannot be written (disk full): the originals are then unchanged.
     """
     target = Path(path)
-    if not target.exists():
+    try:
+        mode = target.stat().st_mode
+    except FileNotFoundError:
         raise BagError(
             f"{target}: no such file or folder; accepted is a recording (a rosbag2 folder or an .mcap file)"
-        )
-    if target.is_dir():
+        ) from None
+    except OSError as exc:  # a name too long, a loop of links, a folder that cannot be read
+        raise BagError(
+            f"{target}: cannot read ({exc.strerror or type(exc).__name__}); accepted is a recording"
+        ) from None
+    except ValueError:  # a NUL, or text the file system cannot encode
+        raise BagError(f"{str(target)!r}: not a file name; accepted is a recording") from None
+    if stat.S_ISDIR(mode):
         files = bag_files_in(target)
         if not files:
             raise BagError(
@@ -186,7 +195,7 @@ def repair_bag(path: str | os.PathLike) -> RepairReport:
                 f"{target / METADATA_FILE}: storage {storage!r} is not accepted; "
                 f"accepted is {STORAGE_IDENTIFIER!r} (a siad-sim recording)"
             )
-    elif target.is_file():
+    elif stat.S_ISREG(mode):
         files = [target]
     else:
         raise BagError(f"{target}: not a regular file or folder; accepted is a recording")
@@ -218,8 +227,15 @@ def repair_bag(path: str | os.PathLike) -> RepairReport:
                 "nothing was changed: free space, then repair again"
             ) from None
         backup = backup_path(file)
-        os.replace(file, backup)
-        os.replace(tmp, file)
+        try:
+            os.replace(file, backup)
+        except OSError as exc:  # e.g. a name at the length limit has no room for .orig
+            tmp.unlink(missing_ok=True)
+            raise RecordingError(
+                f"{file}: cannot keep the original as {backup.name} "
+                f"({exc.strerror or type(exc).__name__}); nothing was changed"
+            ) from None
+        os.replace(tmp, file)  # back into the name the original just left: same folder
         repairs.append(
             FileRepair(
                 file, backup, found.chunks, written, found.size - found.good_end, found.damaged, orphans
@@ -245,7 +261,13 @@ def repair_bag(path: str | os.PathLike) -> RepairReport:
         if not any(r.backup for r in repairs) and _is_consistent(target):
             return RepairReport(target, repairs, meta_path, False, None, counts)
         backup = backup_path(meta_path)
-        os.replace(meta_path, backup)
+        try:
+            os.replace(meta_path, backup)
+        except OSError as exc:
+            raise RecordingError(
+                f"{meta_path}: cannot keep it as {backup.name} ({exc.strerror or type(exc).__name__}); "
+                "the MCAP files are repaired: repair again to rewrite it"
+            ) from None
     try:
         write_metadata(target, metadata_mapping(stats, sorted(infos.values(), key=canonical_order)))
     except OSError as exc:
