@@ -295,3 +295,34 @@ def test_every_path_argument_takes_a_hostile_path(command, pool, no_work, capsys
                 argv.append(hostile if other == index else str(root / "run"))
             status, err = call(capsys, argv)
             one_line_error(status, err)
+
+
+@pytest.mark.parametrize(
+    "make_argv",
+    [
+        lambda bag, out: ["replay", bag, "--rrd", out],
+        lambda bag, out: ["compare", bag, bag, "--rerun", out],
+        lambda bag, out: ["sweep", "cmq-scale", "--values", "1", "--rerun", out],
+    ],
+    ids=["replay --rrd", "compare --rerun", "sweep --rerun"],
+)
+@pytest.mark.parametrize("kind", ["symlink to the bag", "the bag itself"])
+def test_an_output_never_writes_into_an_input(make_argv, kind, no_work, capsys, tmp_path):
+    """An .rrd output that is a link to the recording, or the recording's own file: refused
+    (exit 2, one line), and the recording is unchanged. (A sweep has no recording as input:
+    for it only the link is refused.)"""
+    bag = tmp_path / "run"
+    write_synthetic_run(bag, recorded_typestore(), steps=20)
+    mcap = next(bag.glob("*.mcap"))
+    if kind == "symlink to the bag":
+        out = tmp_path / "out.rrd"
+        os.symlink(mcap, out)
+    else:
+        out = mcap.with_suffix(".rrd")
+        os.link(mcap, out)  # the same file under an .rrd name
+    before = hashlib.sha256(mcap.read_bytes()).hexdigest()
+    status, err = call(capsys, make_argv(bag, out))
+    one_line_error(status, err)
+    if kind == "symlink to the bag" or make_argv(bag, out)[0] != "sweep":
+        assert status == 2, err
+    assert hashlib.sha256(mcap.read_bytes()).hexdigest() == before

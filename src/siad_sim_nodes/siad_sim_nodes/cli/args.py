@@ -366,3 +366,30 @@ def run_settings(args) -> dict:
         if value is not None:
             out[key] = value
     return out
+
+
+def check_output_file(path, option: str, inputs=()) -> None:
+    """An output file named on the command line must be neither a symbolic link (the write
+    would go into whatever it points at: a recording, a file outside the run) nor one of the
+    command's INPUTS (a recording folder, or a file), which the write would destroy."""
+    from pathlib import Path
+
+    from ..errors import UsageError
+
+    out = Path(path)
+    if out.is_symlink():
+        raise UsageError(
+            f"{option} {path}: a symbolic link; accepted is a file path that is not a link "
+            "(writing would replace what it points at)"
+        )
+    if not out.exists():
+        return
+    for given in inputs:
+        root = Path(given)
+        try:
+            candidates = [root] if not root.is_dir() else [p for p in root.rglob("*") if p.is_file()][:10_000]
+            same = any(out.samefile(c) for c in candidates)
+        except (OSError, ValueError):
+            continue
+        if same:
+            raise UsageError(f"{option} {path}: one of the inputs ({given}); accepted is a new file path")

@@ -74,7 +74,9 @@ def cmd_sweep(args) -> int:
 
     if args.rerun is not None:
         from ..visualization.replay import check_rrd_output
+        from .args import check_output_file
 
+        check_output_file(args.rerun, "--rerun")
         check_rrd_output(args.rerun, "--rerun")
     if not args.values:
         raise UsageError(

@@ -291,7 +291,9 @@ def cmd_compare(args) -> int:
 
     if args.rerun is not None:
         from ..visualization.replay import check_rrd_output
+        from .args import check_output_file
 
+        check_output_file(args.rerun, "--rerun", (args.run_a, args.run_b))
         check_rrd_output(args.rerun, "--rerun")
     result = compare_runs(args.run_a, args.run_b)
     if args.rerun is not None:

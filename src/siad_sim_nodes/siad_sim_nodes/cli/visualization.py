@@ -116,6 +116,11 @@ def cmd_replay(args) -> int:
                 default_rrd_path(args.bags[0]) if len(args.bags) == 1 else default_overlay_path(args.bags[0])
             )
 
+    if rrd is not None:
+        from .args import check_output_file
+
+        check_output_file(rrd, "--rrd", args.bags)
+
     def serving(url):
         print(f"siad-sim replay: web viewer at {url} (serving on 127.0.0.1; Ctrl-C to stop)", flush=True)
 
