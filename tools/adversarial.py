@@ -658,7 +658,8 @@ def record_run(work: Path) -> Path:
     print(f"  `siad-sim run` failed ({status}: {err.strip()[-200:]}); using a synthetic bag", flush=True)
     from bagfactory import recorded_typestore, write_synthetic_run
 
-    out.mkdir(exist_ok=True)
+    out = work / "synthetic"  # the failed run may have left its own bag in `recorded`
+    out.mkdir()
     write_synthetic_run(out / "bag", recorded_typestore(), steps=200, flush_every=50)
     return out
 
