@@ -14,12 +14,12 @@ from pathlib import Path
 from .errors import RecordingError
 
 
-def write_atomic(path: str | os.PathLike, text: str) -> Path:
-    """Write TEXT to PATH atomically (see the module docstring)."""
+def write_atomic(path: str | os.PathLike, text: str | bytes) -> Path:
+    """Write TEXT (str, or bytes written as they are) to PATH atomically (see the module docstring)."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with open(tmp, "w") as handle:
+        with open(tmp, "wb" if isinstance(text, bytes) else "w") as handle:
             handle.write(text)
             handle.flush()
         os.replace(tmp, path)

@@ -37,6 +37,7 @@ import numpy as np
 from .blueprint import plot2d_view, time_plot
 from .machplot import alpha_mach_plot, log_limit
 from .plot2d import label_row_y
+from .sinks import RecordingSinks
 from .trace import Marker, RunTrace, alpha_range_deg, trace_from_arrays
 
 CAMPAIGN = "/campaign"
@@ -183,10 +184,7 @@ def write_campaign_recording(
     traces = campaign_traces(result, limit)
     rows = result.rows
     rec = new_recording(recording_id or _campaign_id(result))
-    all_sinks = list(sinks)
-    if rrd_path is not None:
-        all_sinks.append(rr.FileSink(str(rrd_path)))
-    rec.set_sinks(*all_sinks, default_blueprint=campaign_blueprint(traces, limit, rows))
+    outputs = RecordingSinks(rec, rrd_path, sinks, default_blueprint=campaign_blueprint(traces, limit, rows))
     rr.send_recording_name(f"campaign {scenario.name}: {len(rows)} runs", recording=rec)
 
     plot = alpha_mach_plot(
@@ -245,7 +243,7 @@ def write_campaign_recording(
     rec.flush(timeout_sec=120.0)  # static first: the chunk order never depends on timing
     if time_series:
         points += _log_time_series(rec, rows, traces, limit, decimate_bin_s, _dt(scenario))
-    rec.flush(timeout_sec=120.0)
+    outputs.finish(timeout_sec=120.0)
     rec.disconnect()
     wall = time.perf_counter() - started
     size = Path(rrd_path).stat().st_size if rrd_path is not None and Path(rrd_path).exists() else None

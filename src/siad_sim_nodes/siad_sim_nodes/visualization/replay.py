@@ -34,6 +34,7 @@ from ..interface import topics as T
 from ..recording import BagReader, TypestoreDecoderFactory, open_bag
 from . import series as S
 from .blueprint import RunLayout, default_blueprint
+from .sinks import RecordingSinks
 from .trace import alpha_range_deg
 
 DEFAULT_WEB_PORT = 9090
@@ -257,8 +258,6 @@ def replay_bags(
     try:
         rec = new_recording(recording_id)
         sinks = []
-        if rrd is not None:
-            sinks.append(rr.FileSink(str(rrd)))
         if spawn:
             sinks.append(rr.GrpcSink(spawn_viewer(rec)))
         if connect:
@@ -266,11 +265,11 @@ def replay_bags(
         if web:
             server = WebViewerServer(web_port=web_port, grpc_port=grpc_port).start()
             sinks.append(rr.GrpcSink(server.grpc_url))
-        rec.set_sinks(*sinks, default_blueprint=blueprint)
+        outputs = RecordingSinks(rec, rrd, sinks, default_blueprint=blueprint)
         try:
             send(rec)
+            outputs.finish(timeout_sec=60.0)
         finally:
-            rec.flush(timeout_sec=60.0)
             rec.disconnect()
         result = ReplayResult(bag=bags[0].path, rrd=rrd, recording_id=recording_id, counts=counts)
         result.bags = [b.path for b in bags]

@@ -27,6 +27,7 @@ from .blueprint import _panels, plot2d_view
 from .campaign_view import decimate
 from .machplot import MACH_TITLE
 from .plot2d import Axis, Plot2D, nice_step
+from .sinks import RecordingSinks
 from .trace import first_crossing
 
 SWEEP = "/sweep"
@@ -97,10 +98,7 @@ def write_sweep_recording(
     span = hi_v - lo_v
 
     rec = new_recording(_sweep_id(parameter, values, siads))
-    all_sinks = list(sinks)
-    if rrd_path is not None:
-        all_sinks.append(rr.FileSink(str(rrd_path)))
-    rec.set_sinks(*all_sinks, default_blueprint=sweep_blueprint(parameter, siads))
+    outputs = RecordingSinks(rec, rrd_path, sinks, default_blueprint=sweep_blueprint(parameter, siads))
     rr.send_recording_name(f"sweep {parameter}: {len(values)} values x {len(siads)} SIAD(s)", recording=rec)
 
     # the histories, block by block; each series is drawn once its block is done
@@ -158,7 +156,7 @@ def write_sweep_recording(
         rr.TextDocument(_summary(parameter, values, siads, table), media_type="text/markdown"),
         static=True,
     )
-    rec.flush(timeout_sec=120.0)
+    outputs.finish(timeout_sec=120.0)
     rec.disconnect()
     size = Path(rrd_path).stat().st_size if rrd_path is not None and Path(rrd_path).exists() else None
     return SweepRecording(
