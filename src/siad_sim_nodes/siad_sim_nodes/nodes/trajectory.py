@@ -65,15 +65,20 @@ class TrajectoryNode(LockstepNode):
         self.process()
 
     def process(self):
-        """Publish state k once the clock reaches step k; Euler-step once aero(k) is in."""
-        if self.ended:
-            return
-        k = self.state_step
-        if self.published_step < k <= self.clock_step:
-            self.publish_state(k)
-            if self.ended:
+        """Publish state k once the clock reaches step k; Euler-step once aero(k) is in.
+
+        Loops: /clock k+1 may arrive before aero(k) (the clock has aero(k) already, and DDS
+        orders samples per writer only); the Euler step that aero(k) then allows is followed
+        at once by the state of k+1 (without the loop, a process-per-node run of
+        `bench graph` hung at step 602 waiting for that state)."""
+        while not self.ended:
+            k = self.state_step
+            if self.published_step < k <= self.clock_step:
+                self.publish_state(k)
+                if self.ended:
+                    return
+            if not (self.published_step == k and k in self.aero):
                 return
-        if self.published_step == k and k in self.aero:
             aero = self.aero.pop(k)
             new = euler_step(self.state, self.air.density, aero.cd, aero.reference_area, aero.mass, self.dt)
             self.state = CoreState((k + 1) * self.dt, new.velocity, new.flight_path_angle, new.altitude)
