@@ -91,17 +91,19 @@ def build_summary(
                 "sensed_alpha_deg": _nan_to_none(math.degrees(e.alpha)) if e.event in (1, 3) else None,
             }
         )
+    # complete: no topic has fewer messages in the bag than its publishers counted. More is
+    # possible and loses nothing: a node killed before it wrote its stats counted nothing.
     counts_match = (
         bool(recorded)
         and bool(published)
-        and all(recorded.get(t, 0) == n for t, n in published.items() if t in topics.TYPES)
+        and all(recorded.get(t, 0) >= n for t, n in published.items() if t in topics.TYPES)
     )
     if fault is None and not counts_match:
         # a run whose recording lost messages is not a good run, whatever else went right
         short = [
             f"{t} {recorded.get(t, 0)} of {n}"
             for t, n in sorted(published.items())
-            if t in topics.TYPES and recorded.get(t, 0) != n
+            if t in topics.TYPES and recorded.get(t, 0) < n
         ]
         fault = "the recording is incomplete: siad_recorder wrote " + (
             ", ".join(short) if short else "nothing"
