@@ -467,8 +467,9 @@ def family_disk_full(tally: Tally, work: Path, run_dir: Path, quick: bool) -> No
             ),
             ("run onto a full disk", ["run", "--out", full / "run"], {1, 2}, []),
             (
+                # 501 rows of about 150 bytes: more than the 64 KiB disk holds (two rows fit)
                 "sweep onto a full disk",
-                ["sweep", "cmq-scale", "--values", "0.5,1", "--out", full / "sweep", "--no-progress"],
+                ["sweep", "cmq-scale", "--values", "0:1:0.002", "--out", full / "sweep", "--no-progress"],
                 {1, 2},
                 [],
             ),

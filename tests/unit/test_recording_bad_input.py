@@ -372,3 +372,27 @@ def test_a_full_disk_keeps_a_repairable_recording(tmp_path):
     repair_bag(folder)
     steps = [m.log_time for m in open_bag(folder, verify=True).messages([topics.PITCH])]
     assert steps == list(range(1, report["flushed"] + 1))  # every flushed message, nothing else
+
+
+def test_a_second_concurrent_repair_of_one_recording_is_refused(tmp_path):
+    """Two `bag repair`s of one bag at once left a bag that failed verification
+    (tools/adversarial.py): the repair holds an flock on the bag folder; a second one is
+    refused in one line and changes nothing."""
+    import fcntl
+    import os
+
+    from siad_sim_nodes.errors import BagError
+    from siad_sim_nodes.recording import repair_bag
+
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "bag_0.mcap").write_bytes(b"not yet looked at")
+    holder = os.open(bag, os.O_RDONLY)
+    try:
+        fcntl.flock(holder, fcntl.LOCK_EX)
+        with pytest.raises(BagError, match="another `bag repair` is working on this recording"):
+            repair_bag(bag)
+    finally:
+        os.close(holder)
+    assert (bag / "bag_0.mcap").read_bytes() == b"not yet looked at"
+    assert sorted(p.name for p in bag.iterdir()) == ["bag_0.mcap"]

@@ -159,7 +159,15 @@ class ResultFile:
             if self.parquet:
                 self._check_writable(directory)
         except OSError as exc:
-            self.close()
+            try:
+                self.close()
+            except UsageError:
+                pass  # the error below says it already
+            try:  # a journal this call created and could not even give a header: remove it
+                if os.path.isfile(self.journal) and os.path.getsize(self.journal) == 0:
+                    os.remove(self.journal)
+            except OSError:
+                pass
             raise UsageError(
                 f"{self.option} {self.path}: cannot write ({exc.strerror or exc}); "
                 "accepted is a writable file path"
@@ -240,8 +248,14 @@ class ResultFile:
                 pass
 
     def close(self) -> None:
+        """Close the journal; a failed final flush (a full disk) is one error naming the file."""
         if self._handle is not None:
             try:
                 self._handle.close()
+            except OSError as exc:
+                raise UsageError(
+                    f"{self.option} {self.path}: cannot write ({exc.strerror or exc}); "
+                    f"the rows flushed so far stay in {self.journal}"
+                ) from None
             finally:
                 self._handle = None

@@ -166,10 +166,36 @@ def _is_consistent(folder: Path) -> bool:
 def repair_bag(path: str | os.PathLike) -> RepairReport:
     """Repair the recording at PATH (a bag folder or a bare .mcap file); see the module docstring.
 
-    BagError (nothing changed) for input that is not a siad-sim recording; RecordingError if
-    the repaired files cannot be written (disk full): the originals are then unchanged.
+    BagError (nothing changed) for input that is not a siad-sim recording, or that another
+    repair is working on; RecordingError if the repaired files cannot be written (disk full):
+    the originals are then unchanged.
+
+    One repair at a time per recording: an exclusive flock on the bag folder (for a bare .mcap
+    file, on its folder: the repair moves the file itself aside to NAME.orig). Two concurrent
+    repairs of one bag left a bag that failed verification (tools/adversarial.py).
     """
+    import fcntl
+
     target = Path(path)
+    try:
+        locked = target if target.is_dir() else target.parent
+        handle = os.open(locked, os.O_RDONLY)
+    except (OSError, ValueError):
+        return _repair_bag(target)  # _repair_bag names what is wrong with the path
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise BagError(
+                f"{target}: another `bag repair` is working on this recording; run it again when that "
+                "one has finished"
+            ) from None
+        return _repair_bag(target)
+    finally:
+        os.close(handle)
+
+
+def _repair_bag(target: Path) -> RepairReport:
     try:
         mode = target.stat().st_mode
     except FileNotFoundError:
