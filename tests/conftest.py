@@ -10,14 +10,11 @@
 
 from __future__ import annotations
 
-import itertools
-import os
 from pathlib import Path
 
 import pytest
 
 TIERS = {"unit": (), "integration": ("integration",), "ros": ("ros", "integration")}
-_domains = itertools.count()
 
 
 def pytest_collection_modifyitems(config, items):
@@ -35,26 +32,13 @@ TEST_DOMAINS = range(1, 50)
 def ros_domain(monkeypatch):
     """A ROS_DOMAIN_ID no other test on this machine uses, with localhost-only discovery.
 
-    Held by a test lock file beside the runs' domain locks (LOCK_DIRECTORY/test-ID.lock), so
+    Held by a test lock file beside the runs' domain locks (graph.domains, tag "test-"), so
     that xdist workers and parallel pytest sessions never meet, while a `siad-sim run
     --ros-domain ID` of the test can still take the run lock of the same id."""
-    import fcntl
+    from siad_sim_nodes.graph.domains import DomainLock
 
-    from siad_sim_nodes.graph.domains import LOCK_DIRECTORY
-
-    LOCK_DIRECTORY.mkdir(exist_ok=True)
-    start = (os.getpid() * 7 + next(_domains)) % len(TEST_DOMAINS)
-    for i in range(len(TEST_DOMAINS)):
-        domain = TEST_DOMAINS[(start + i) % len(TEST_DOMAINS)]
-        handle = open(LOCK_DIRECTORY / f"test-{domain}.lock", "w")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            break
-        except OSError:
-            handle.close()
-    else:
-        pytest.fail(f"no free ROS domain in {TEST_DOMAINS.start}-{TEST_DOMAINS.stop - 1}")
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    lock = DomainLock(pool=TEST_DOMAINS, tag="test-")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(lock.domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    yield domain
-    handle.close()
+    yield lock.domain
+    lock.release()

@@ -358,6 +358,23 @@ def add_run_settings(parser) -> None:
             )
 
 
+def add_scheduler_options(parser, what: str) -> None:
+    """--scheduler and --connect-timeout: WHAT runs on an existing dask.distributed cluster."""
+    parser.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        default=None,
+        help=f"run {what} on this existing dask.distributed scheduler",
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        type=finite_float(0.1, 3600.0),
+        default=10.0,
+        metavar="S",
+        help="seconds to wait for the scheduler (default 10)",
+    )
+
+
 def run_settings(args) -> dict:
     """{run.* key: value} of the settings given on the command line."""
     out = {}

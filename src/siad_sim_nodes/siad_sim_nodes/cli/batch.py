@@ -23,7 +23,7 @@ import sys
 import time
 
 from ..errors import UsageError
-from .args import OneLineParser, finite_float, fmt, positive_int, siad_list
+from .args import OneLineParser, add_scheduler_options, fmt, positive_int, siad_list
 
 
 def value_grid(text: str) -> list[float]:
@@ -244,19 +244,7 @@ def add_commands(sub) -> None:
         help="batch (default: many cases at once, fixed-step 5th-order RK) or "
         "reference (solve_ivp RK45, one case at a time: the oracle)",
     )
-    sweep.add_argument(
-        "--scheduler",
-        metavar="tcp://HOST:PORT",
-        default=None,
-        help="run the cases on this existing dask.distributed scheduler",
-    )
-    sweep.add_argument(
-        "--connect-timeout",
-        type=finite_float(0.1, 3600.0),
-        default=10.0,
-        metavar="S",
-        help="seconds to wait for the scheduler (default 10)",
-    )
+    add_scheduler_options(sweep, "the cases")
     sweep.add_argument(
         "--jobs",
         type=positive_int("a number of processes", allow_zero=True, high=1024),

@@ -35,6 +35,7 @@ from ..errors import ConfigurationError
 from .args import (
     add_run_settings,
     add_scenario_options,
+    add_scheduler_options,
     finite_float,
     positive_int,
     run_settings,
@@ -85,19 +86,7 @@ def add_commands(subparsers) -> None:
         metavar="P",
         help="exit 1 when fewer than this fraction of the runs pass (default 1.0: all must pass)",
     )
-    campaign.add_argument(
-        "--scheduler",
-        metavar="tcp://HOST:PORT",
-        default=None,
-        help="run the campaign on this existing dask.distributed scheduler",
-    )
-    campaign.add_argument(
-        "--connect-timeout",
-        type=finite_float(0.1, 3600.0),
-        default=10.0,
-        metavar="S",
-        help="seconds to wait for the scheduler (default 10)",
-    )
+    add_scheduler_options(campaign, "the campaign")
     campaign.add_argument(
         "--fresh",
         action="store_true",

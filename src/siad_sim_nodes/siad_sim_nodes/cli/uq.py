@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 
-from .args import finite_float, positive_int, siad_list
+from .args import add_scheduler_options, positive_int, siad_list
 
 
 def cmd_uq(args) -> int:
@@ -97,19 +97,7 @@ def add_commands(sub) -> None:
         metavar="J",
         help="local worker processes (default 2; 1: in this process); ignored with --scheduler",
     )
-    uq.add_argument(
-        "--scheduler",
-        metavar="tcp://HOST:PORT",
-        default=None,
-        help="run the cases on this existing dask.distributed scheduler",
-    )
-    uq.add_argument(
-        "--connect-timeout",
-        type=finite_float(0.1, 3600.0),
-        default=10.0,
-        metavar="S",
-        help="seconds to wait for the scheduler (default 10)",
-    )
+    add_scheduler_options(uq, "the cases")
     uq.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     uq.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     uq.set_defaults(handler=cmd_uq)

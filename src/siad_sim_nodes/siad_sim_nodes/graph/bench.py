@@ -10,6 +10,7 @@ and the rest (DDS transport, executor wake-ups, waiting at the barrier).
 from __future__ import annotations
 
 import json
+import statistics
 import sys
 import tempfile
 from pathlib import Path
@@ -22,11 +23,9 @@ GOALS = {"composed": 10.0, "process-per-node": 5.0}  # issue 11's real-time fact
 
 
 def _median(values):
-    values = sorted(v for v in values if v is not None)
-    if not values:
-        return None
-    mid = len(values) // 2
-    return values[mid] if len(values) % 2 else 0.5 * (values[mid - 1] + values[mid])
+    """The median of the values that are not None (None if there are none)."""
+    known = [v for v in values if v is not None]
+    return statistics.median(known) if known else None
 
 
 def bench_graph(args) -> int:

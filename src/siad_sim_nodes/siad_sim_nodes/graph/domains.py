@@ -26,16 +26,17 @@ class DomainLock:
     None: the first free one of DOMAIN_RANGE, starting at a place given by the process id.
     """
 
-    def __init__(self, wanted: int | None = None):
+    def __init__(self, wanted: int | None = None, pool: range = DOMAIN_RANGE, tag: str = ""):
+        """POOL: the ids to choose from when WANTED is None; TAG: a prefix of the lock file's
+        name, for a holder that must not exclude runs (tests hold "test-ID.lock" and may
+        still start a run with --ros-domain ID)."""
         LOCK_DIRECTORY.mkdir(exist_ok=True)
-        start = os.getpid() % len(DOMAIN_RANGE)
+        start = os.getpid() % len(pool)
         candidates = (
-            [wanted]
-            if wanted is not None
-            else [DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)] for i in range(len(DOMAIN_RANGE))]
+            [wanted] if wanted is not None else [pool[(start + i) % len(pool)] for i in range(len(pool))]
         )
         for domain in candidates:
-            handle = open(LOCK_DIRECTORY / f"{domain}.lock", "w")
+            handle = open(LOCK_DIRECTORY / f"{tag}{domain}.lock", "w")
             try:
                 fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:
@@ -47,7 +48,7 @@ class DomainLock:
             raise ConfigurationError(
                 f"--ros-domain {wanted}: another siad-sim run holds it; accepted is a free domain id"
             )
-        raise SiadSimError(f"no free ROS domain in {DOMAIN_RANGE.start}-{DOMAIN_RANGE.stop - 1}")
+        raise SiadSimError(f"no free ROS domain in {pool.start}-{pool.stop - 1}")
 
     def release(self):
         self._handle.close()

@@ -201,19 +201,7 @@ class AeroNode(LockstepNode):
 
     def event(self, k, kind, detail, sim_time, sensed_mach, alpha):
         """A command event; true Mach is that of the command's step (the previous step)."""
-        self.send(
-            topics.VEHICLE_EVENTS,
-            VehicleEvent(
-                stamp=to_stamp(sim_time),
-                step=k,
-                event=kind,
-                detail=detail,
-                sim_time=sim_time,
-                true_mach=self.previous_mach,
-                sensed_mach=sensed_mach,
-                alpha=alpha,
-            ),
-        )
+        self.send_event(k, kind, detail, sim_time, self.previous_mach, alpha, sensed_mach)
 
     def publish_coefficients(self, k: int, traj, alpha: float):
         t = k * self.dt
@@ -246,19 +234,7 @@ class AeroNode(LockstepNode):
         )
         if state.configuration == CONFIG_SIAD and not self.inflated_reported:
             self.inflated_reported = True
-            self.send(
-                topics.VEHICLE_EVENTS,
-                VehicleEvent(
-                    stamp=to_stamp(t),
-                    step=k,
-                    event=VehicleEvent.SIAD_INFLATED,
-                    detail="inflation complete",
-                    sim_time=t,
-                    true_mach=traj.mach,
-                    sensed_mach=NAN,
-                    alpha=alpha,
-                ),
-            )
+            self.send_event(k, VehicleEvent.SIAD_INFLATED, "inflation complete", t, traj.mach, alpha)
 
     def extra_stats(self):
         return {"fsw_node": self.fsw_node, "fsw_commands": self.command_log}

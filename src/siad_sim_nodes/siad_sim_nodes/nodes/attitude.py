@@ -77,7 +77,7 @@ class AttitudeNode(LockstepNode):
                     self.crossed = True
                     w = (crossing - t0) / self.dt
                     mach = prev_traj.mach + w * (traj.mach - prev_traj.mach)
-                    self.event(
+                    self.send_event(
                         k,
                         VehicleEvent.ALPHA_LIMIT_EXCEEDED,
                         f"|alpha| reached {self.limit_deg:g} deg",
@@ -122,7 +122,7 @@ class AttitudeNode(LockstepNode):
         if crossing is None or self.envelope_reported:
             return
         self.envelope_reported = True
-        self.event(
+        self.send_event(
             k,
             VehicleEvent.ENVELOPE_LIMIT_EXCEEDED,
             f"the envelope of alpha reached {self.limit_deg:g} deg",
@@ -137,7 +137,7 @@ class AttitudeNode(LockstepNode):
         siad_active = aero.configuration != AeroCoefficients.CONFIG_AEROSHELL
         for r in self.ranges.update(k * self.dt, float(traj.mach), float(self.alpha), siad_active, peaks):
             e = self.ranges.excursions[r.name]
-            self.event(
+            self.send_event(
                 k,
                 VehicleEvent.MODEL_RANGE_EXCEEDED,
                 f"{r.name}: |alpha| beyond {r.limit_deg:g} deg; {r.beyond}",
@@ -145,21 +145,6 @@ class AttitudeNode(LockstepNode):
                 e.first_mach,
                 self.alpha,
             )
-
-    def event(self, k: int, kind: int, detail: str, time: float, mach: float, alpha: float) -> None:
-        self.send(
-            topics.VEHICLE_EVENTS,
-            VehicleEvent(
-                stamp=to_stamp(time),
-                step=k,
-                event=kind,
-                detail=detail,
-                sim_time=time,
-                true_mach=mach,
-                sensed_mach=math.nan,
-                alpha=alpha,
-            ),
-        )
 
     def extra_stats(self) -> dict:
         if self.ranges is None:
@@ -173,7 +158,7 @@ class AttitudeNode(LockstepNode):
         alpha is not computed from the command's time on (NaN on /attitude/pitch), and an
         OUTSIDE_MODEL event marks where the attitude history ends."""
         self.outside_model = True
-        self.event(
+        self.send_event(
             k,
             VehicleEvent.OUTSIDE_MODEL,
             "parachute command: the attitude history ends here (outside the pitch model)",

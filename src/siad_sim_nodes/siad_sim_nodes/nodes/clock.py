@@ -203,17 +203,8 @@ class ClockNode(LockstepNode):
         self.fault_detail = detail
         self.get_logger().error(detail)
         sys.stderr.write(f"siad_clock: {detail}\n")
-        event = VehicleEvent(
-            stamp=to_stamp(max(self.step, 0) * self.dt),
-            step=max(self.step, 0),
-            event=VehicleEvent.RUN_END,
-            detail=f"fault: {detail}",
-            sim_time=max(self.step, 0) * self.dt,
-            true_mach=float("nan"),
-            sensed_mach=float("nan"),
-            alpha=float("nan"),
-        )
-        self.send(topics.VEHICLE_EVENTS, event)
+        step = max(self.step, 0)
+        self.send_event(step, VehicleEvent.RUN_END, f"fault: {detail}", step * self.dt, float("nan"))
         self.finish(EXIT_TIMEOUT)
 
     def extra_stats(self):

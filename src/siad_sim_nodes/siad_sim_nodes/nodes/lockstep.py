@@ -37,7 +37,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from siad_msgs.msg import StepAck
+from siad_msgs.msg import StepAck, VehicleEvent
 
 from ..errors import ParameterError
 from ..interface import layouts, topics
@@ -226,11 +226,38 @@ class LockstepNode(Node):
             self.trace.append(("publish", topic, start, time.perf_counter_ns()))
         self.published[topic] += 1
 
+    def send_event(
+        self,
+        k: int,
+        kind: int,
+        detail: str,
+        sim_time: float,
+        true_mach: float,
+        alpha: float = math.nan,
+        sensed_mach: float = math.nan,
+    ) -> None:
+        """A VehicleEvent of step K on /vehicle/events, stamped at SIM_TIME (s; alpha in rad)."""
+        self.send(
+            topics.VEHICLE_EVENTS,
+            VehicleEvent(
+                stamp=to_stamp(sim_time),
+                step=k,
+                event=kind,
+                detail=detail,
+                sim_time=sim_time,
+                true_mach=true_mach,
+                sensed_mach=sensed_mach,
+                alpha=alpha,
+            ),
+        )
+
     def ack(self, step: int, next_step: int) -> None:
         msg = StepAck(stamp=to_stamp(step * self.dt), step=step, next_step=next_step, node=self.get_name())
-        start = time.perf_counter_ns()
-        self._ack_pub.publish(msg)
-        if self.trace is not None:
+        if self.trace is None:
+            self._ack_pub.publish(msg)
+        else:
+            start = time.perf_counter_ns()
+            self._ack_pub.publish(msg)
             self.trace.append(("publish", topics.STEP_ACK, start, time.perf_counter_ns()))
         self.published[topics.STEP_ACK] += 1
         self.steps_done += 1

@@ -15,8 +15,6 @@ state of k+1 is always the Euler step from aero(k).
 
 from __future__ import annotations
 
-import math
-
 from rosgraph_msgs.msg import Clock as ClockMsg
 from siad_msgs.msg import AeroCoefficients, TrajectoryState, VehicleEvent
 
@@ -117,19 +115,7 @@ class TrajectoryNode(LockstepNode):
         )
         self.published_step = k
         if reason is not None:
-            self.send(
-                topics.VEHICLE_EVENTS,
-                VehicleEvent(
-                    stamp=to_stamp(t),
-                    step=k,
-                    event=VehicleEvent.RUN_END,
-                    detail=reason,
-                    sim_time=t,
-                    true_mach=air.mach,
-                    sensed_mach=math.nan,
-                    alpha=math.nan,
-                ),
-            )
+            self.send_event(k, VehicleEvent.RUN_END, reason, t, air.mach)
             self.steps_done += 1
             self.ended = True
 
