@@ -633,6 +633,8 @@ class Run:
             recorder = self.child("recorder")
             if fault is None and recorder is not None and recorder.process.returncode not in (0, None):
                 fault = self.describe_exit(recorder, recorder.process.returncode)  # e.g. the disk is full
+            if fault is None and self.interrupted:  # SIGINT/SIGTERM during the shutdown phases
+                fault = "interrupted (SIGINT/SIGTERM)"
         finally:
             self.kill_all()
             for s, h in handlers.items():
