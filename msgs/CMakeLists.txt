@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DeployLogicStatus.msg"
   "msg/StepAck.msg"
   "msg/RecorderStatus.msg"
+  "msg/RunReset.msg"
   DEPENDENCIES builtin_interfaces
 )
 

@@ -39,3 +39,22 @@ def has_ros() -> bool:
     except Exception:
         return False
     return True
+
+
+def recorded_messages(out: Path):
+    """Per topic of the recording in OUT/bag: the list of (publish time ns, CDR bytes), sorted by
+    time, then bytes.
+
+    Topics with one publisher keep their publication order under this sort (stamps grow);
+    topics with several (/vehicle/events, /lockstep/ack) have no defined interleaving across
+    publishers, so the sort compares what each publisher sent, not the arrival order. Log
+    times (the latest /clock at arrival) are left out for the same reason.
+    """
+    from collections import defaultdict
+
+    from siad_sim_nodes.recording import open_bag
+
+    per_topic = defaultdict(list)
+    for message in open_bag(Path(out) / "bag").messages():
+        per_topic[message.topic].append((message.publish_time, bytes(message.data)))
+    return {topic: sorted(values) for topic, values in per_topic.items()}

@@ -12,12 +12,11 @@ import signal
 import subprocess
 import sys
 import time
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers import ROOT, SIAD_SIM, run_cli
+from helpers import ROOT, SIAD_SIM, recorded_messages, run_cli
 
 SCENARIOS = ROOT / "scenarios" / "graph"
 
@@ -27,21 +26,6 @@ def graph_run(tmp_path, *args, name="run", timeout=400):
     result = run_cli("run", *args, "--out", out, "--json", "--no-rrd", timeout=timeout)
     summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else None
     return result, summary, out
-
-
-def recorded_messages(out: Path):
-    """Per topic: the list of (publish time ns, CDR bytes) sorted by time, then bytes.
-
-    Topics with one publisher keep their publication order under this sort (stamps grow);
-    topics with several (/vehicle/events, /lockstep/ack) have no defined interleaving across
-    publishers, so the sort compares what each publisher sent, not the arrival order.
-    """
-    from siad_sim_nodes.recording import open_bag
-
-    per_topic = defaultdict(list)
-    for message in open_bag(out / "bag").messages():
-        per_topic[message.topic].append((message.publish_time, bytes(message.data)))
-    return {topic: sorted(values) for topic, values in per_topic.items()}
 
 
 def pids_alive(pids):

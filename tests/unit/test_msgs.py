@@ -27,7 +27,7 @@ SIZES = {
     "int64": 8,
     "float64": 8,
 }
-EXEMPT = {"RecorderStatus"}  # the recorder's own progress topic, not recorded
+EXEMPT = {"RecorderStatus", "RunReset"}  # control topics, not recorded
 
 
 def fields(name):

@@ -26,6 +26,9 @@ siad_clock:
     fsw_node: siad_deploy_logic
     start_gates:
     - ''
+    persistent_nodes:
+    - ''
+    ready_sequence: 0
 siad_trajectory:
   ros__parameters:
     initial_mach: 6.0

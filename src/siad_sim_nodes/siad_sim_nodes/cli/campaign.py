@@ -18,7 +18,12 @@ a fresh process on its worker (campaign/isolated.py: the graph needs a main thre
 
 --graph: each run goes through the full ROS 2 graph (graph.runner.run_campaign_case, a
 RunSpec -> campaign.RunObservation function imported only then, so the default in-process
-engine never imports ROS). Each graph run picks its own ROS domain, so --jobs > 1 works.
+engine never imports ROS). Each graph picks its own ROS domain, so --jobs > 1 works. A graph
+starts once per job, not once per run: between runs every node, a team's external flight
+software included (docs/fsw_interface.md, "Many runs in one graph"), is reset to the next run's
+spec, and each run still gets its own bag (graph/orchestrator.py, GraphSession). After a faulted
+run the job starts a fresh graph. --no-graph-reuse starts a fresh graph for every run (for a
+team's node that cannot reset). On a --scheduler cluster each graph run is a fresh graph.
 
 --rerun OUT.rrd: also a Rerun recording of the campaign (every run's alpha against Mach, failed
 runs apart, the pass/fail histograms; visualization/campaign_view.py). The in-process engine
@@ -67,6 +72,12 @@ def add_commands(subparsers) -> None:
         "--graph",
         action="store_true",
         help="run each case through the full ROS 2 graph instead of in-process",
+    )
+    campaign.add_argument(
+        "--no-graph-reuse",
+        action="store_true",
+        help="with --graph: start a fresh graph for every run (default: one graph per job, reset "
+        "between runs)",
     )
     campaign.add_argument(
         "--out", default=None, metavar="DIR", help="report folder (default campaigns/<scenario name>)"
@@ -121,7 +132,11 @@ def cmd_campaign(args) -> int:
     if args.graph:
         from ..graph.runner import run_campaign_case
 
-        runner, engine = functools.partial(run_campaign_case, settings=settings), "ros-graph"
+        reuse = not args.no_graph_reuse and args.scheduler is None
+        runner, engine = (
+            functools.partial(run_campaign_case, settings=settings, reuse_graph=reuse),
+            "ros-graph",
+        )
         if args.scheduler is not None:  # a dask worker's task thread may not install signal handlers
             from ..campaign.isolated import MainThread
 
@@ -134,19 +149,25 @@ def cmd_campaign(args) -> int:
     jobs = default_jobs() if args.jobs == 0 else args.jobs
     out = args.out or default_out_dir(args.scenario)
     progress = None if args.no_progress else ProgressBar(args.runs, f"campaign {scenario.name}")
-    result = run_campaign(
-        scenario,
-        args.runs,
-        jobs,
-        runner=runner,
-        engine=engine,
-        progress=progress,
-        out=out,
-        fresh=args.fresh,
-        scheduler=args.scheduler,
-        connect_timeout=args.connect_timeout,
-        journal_histories=bool(args.rerun),
-    )
+    try:
+        result = run_campaign(
+            scenario,
+            args.runs,
+            jobs,
+            runner=runner,
+            engine=engine,
+            progress=progress,
+            out=out,
+            fresh=args.fresh,
+            scheduler=args.scheduler,
+            connect_timeout=args.connect_timeout,
+            journal_histories=bool(args.rerun),
+        )
+    finally:
+        if args.graph:  # the graph of a one-job campaign lives in this process
+            from ..graph.runner import close_sessions
+
+            close_sessions()
     result.overrides = overrides
     sys.stderr.write(
         f"siad-sim campaign: {result.computed_runs} run(s) computed, {result.resumed} resumed"

@@ -21,17 +21,24 @@ PluginHost as in siad-sim's own deploy-logic node, so it behaves identically.
 
 In paced mode (SIAD_SIM_MODE=paced: `siad-sim run --realtime`) it does the same; siad-sim then
 simply does not wait for it.
+
+Many runs in one graph (`campaign --graph`, docs/fsw_interface.md): on a RunReset on /siad/run
+whose sequence is new, it resets the DeployLogic (its reset(), else a new instance from
+`factory`), forgets the run before, waits until its publishers are matched again as at the
+first READY (siad-sim's nodes were built anew), and announces READY with next_step = the
+RunReset's sequence.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from typing import Any
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from siad_msgs.msg import AirData, DeployCommand, DeployLogicStatus, StepAck
+from siad_msgs.msg import AirData, DeployCommand, DeployLogicStatus, RunReset, StepAck
 
 from ..interface import topics
 from ..interface.contract import READY_STEP
@@ -60,6 +67,12 @@ RELIABLE_LATCHED = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+RUN_RESET_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 READY_WHEN = {
     # our publisher topic: siad-sim nodes that must be subscribed before READY
     topics.DEPLOY_COMMAND: ("siad_aero",),
@@ -78,7 +91,13 @@ def _rate(env: str, node: Node, name: str, default: float) -> float:
 class LockstepFlightSoftware:
     """Makes NODE the flight software of a siad-sim run, running LOGIC (see the module docstring)."""
 
-    def __init__(self, node: Node, logic: DeployLogic, tick_timeout_s: float = 1.0) -> None:
+    def __init__(
+        self,
+        node: Node,
+        logic: DeployLogic,
+        tick_timeout_s: float = 1.0,
+        factory: Callable[[], DeployLogic] | None = None,
+    ) -> None:
         self.node = node
         physics_hz = _rate("SIAD_SIM_PHYSICS_HZ", node, "physics_hz", 100.0)
         fsw_hz = _rate("SIAD_SIM_FSW_RATE_HZ", node, "fsw_rate_hz", 20.0)
@@ -89,28 +108,64 @@ class LockstepFlightSoftware:
             self.dt,
             tick_timeout_s,
             name=f"{node.get_name()} ({type(logic).__name__})",
+            factory=factory,
         )
         self.command_pub = node.create_publisher(DeployCommand, topics.DEPLOY_COMMAND, RELIABLE_LATCHED)
         self.status_pub = node.create_publisher(DeployLogicStatus, topics.DEPLOY_STATUS, RELIABLE_VOLATILE)
         self.ack_pub = node.create_publisher(StepAck, topics.STEP_ACK, RELIABLE_LATCHED)
         node.create_subscription(AirData, topics.AIR_DATA, self.on_air_data, RELIABLE_VOLATILE)
+        node.create_subscription(RunReset, topics.RUN_RESET, self.on_reset, RUN_RESET_QOS)
+        self.sequence = 0  # RunReset.sequence of the run being flown
+        self.old_readers: set[bytes] = set()  # siad-sim's subscriptions of the runs before a reset
+        self.run_readers: set[bytes] = set()  # ... and those of this run, taken at its READY
+        self._forget_run()
+        self._ready_timer = node.create_timer(0.05, self._announce_ready)
+
+    def _forget_run(self) -> None:
         self.samples: dict[int, Any] = {}
         self.next_delivery = 0
         self.covered_through = -1
         self.next_tick = 0
         self.ready = False
-        self._ready_timer = node.create_timer(0.05, self._announce_ready)
+
+    def _readers(self) -> dict[str, set]:
+        """{topic of ours: {(node name, endpoint gid)} of siad-sim's subscriptions that READY waits for}."""
+        return {
+            topic: {
+                (i.node_name, bytes(i.endpoint_gid))
+                for i in self.node.get_subscriptions_info_by_topic(topic)
+                if i.node_name in wanted
+            }
+            for topic, wanted in READY_WHEN.items()
+        }
 
     def _announce_ready(self) -> None:
-        for topic, wanted in READY_WHEN.items():
-            subscribers = {i.node_name for i in self.node.get_subscriptions_info_by_topic(topic)}
-            if not set(wanted) <= subscribers:
+        # Every siad-sim node READY_WHEN names subscribes to our topic -- after a reset, with a
+        # subscription the run before did not have (the nodes were built anew). Fast DDS matches
+        # our writer with a reader when this participant discovers it.
+        current = self._readers()
+        for topic, readers in current.items():
+            new = {name for name, gid in readers if gid not in self.old_readers}
+            if not set(READY_WHEN[topic]) <= new:
                 return
         if not self.node.get_publishers_info_by_topic(topics.AIR_DATA):
             return
+        # taken now, before any reset: a later graph's readers cannot be among them
+        self.run_readers = {gid for readers in current.values() for _name, gid in readers}
         self._ready_timer.cancel()
-        self.ack_pub.publish(StepAck(step=READY_STEP, next_step=0, node=self.node.get_name()))
+        self.ack_pub.publish(StepAck(step=READY_STEP, next_step=self.sequence, node=self.node.get_name()))
         self.ready = True
+
+    def on_reset(self, msg: RunReset) -> None:
+        """A new run of the same graph: reset, then READY with next_step = msg.sequence."""
+        if msg.sequence <= self.sequence:
+            return  # the run being flown (a fresh graph announces sequence 0)
+        self.sequence = msg.sequence
+        self.old_readers |= self.run_readers
+        self.host.reset()
+        self._forget_run()
+        self._ready_timer.cancel()
+        self._ready_timer = self.node.create_timer(0.05, self._announce_ready)
 
     def on_air_data(self, msg: AirData) -> None:
         self.samples[msg.step] = msg

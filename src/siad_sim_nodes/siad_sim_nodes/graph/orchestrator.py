@@ -16,6 +16,15 @@ There is no `ros2 launch` here, so this module does its job:
   get PR_SET_PDEATHSIG, so none outlives this process.
 - End. The recorder is stopped only after it has received every message the
   publishers report having sent; then DIR/summary.json is written.
+- Many runs, one graph (RunOptions.session, used by `campaign --graph`). A run that ends
+  without a fault parks the graph instead of stopping it: once the recorder holds every
+  message, it finishes the run's bag and records nothing until the next run. The next run
+  with the same GraphSession resets the parked graph (GraphSession.reset): the recorder
+  switches to the new bag, every node process builds its nodes anew from the new run's
+  params file (SIGHUP; nodes.lockstep.run_nodes), and the supervisor publishes RunReset on
+  /siad/run, which a team's external flight software answers with READY (next_step =
+  RunReset.sequence; docs/fsw_interface.md). A node that does not come back READY is a named
+  fault of that run; after any fault the graph is stopped and the next run starts a fresh one.
 """
 
 from __future__ import annotations
@@ -90,6 +99,7 @@ class RunOptions:
     extra_env: dict = field(default_factory=dict)
     settings: dict = field(default_factory=dict)  # run.* schema keys -> value (default: the schema's)
     started: float | None = None  # time.monotonic() when the command started (for the timing)
+    session: GraphSession | None = None  # keep the graph up after the run for the next one
 
     def setting(self, key: str):
         """A run.* setting (config/schema.py): the given value, else the schema's default."""
@@ -102,7 +112,12 @@ def run_option_values(options: RunOptions) -> dict:
 
 
 def node_parameters(
-    spec, options: RunOptions, stats_dir: Path, bag_dir: Path, fsw_node: str | None = None
+    spec,
+    options: RunOptions,
+    stats_dir: Path,
+    bag_dir: Path,
+    fsw_node: str | None = None,
+    sequence: int = 0,
 ) -> dict:
     """The ros__parameters of every node for this run (a standard ROS 2 params file).
 
@@ -141,7 +156,12 @@ def node_parameters(
     if lockstep:
         participants.append(fsw)
     params["siad_clock"].update(
-        participants=participants, fsw_node=fsw, start_gates=["siad_supervisor"] if external else [""]
+        participants=participants,
+        fsw_node=fsw,
+        start_gates=["siad_supervisor"] if external else [""],
+        # the team's node and the supervisor outlive a run of a parked graph (GraphSession)
+        persistent_nodes=[fsw, "siad_supervisor"] if external else [""],
+        ready_sequence=sequence,
     )
     params["siad_aero"].update(wait_for_deploy_logic=lockstep, fsw_node=fsw)
     params["siad_deploy_logic"].update(plumbing("deploy_logic"), **fsw_parameters(spec.fsw))
@@ -261,8 +281,10 @@ class Supervisor:
         )
         self.events = []
         self.recorder_counts = None
+        self.recorder_output_dir: str | None = None  # the bag those counts are of ('' : none)
         self.recorder_publishers: dict = {}  # topic: publishers the recorder is matched with
         self._gate = None
+        self._reset_pub = None
         self.gate_published = 0
         self.on_event = on_event
         self.node.create_subscription(
@@ -305,20 +327,45 @@ class Supervisor:
         if counts.get(topics.CLOCK, 0) > (self.recorder_counts or {}).get(topics.CLOCK, 0):
             self.last_clock = now
         self.recorder_counts = counts
+        self.recorder_output_dir = msg.output_dir
         self.recorder_publishers = dict(zip(msg.topics, msg.publishers))
+
+    def new_run(self) -> None:
+        """Forget the run before (a parked graph's next run): its events, gate and clock."""
+        self.events = []
+        self.gate_published = 0
+        self.last_clock = None
+
+    def announce_run(self, run: int, sequence: int, params_file: Path) -> None:
+        """RunReset on /siad/run (reliable, transient local, depth 1): the run a team's node
+        resets to (docs/fsw_interface.md)."""
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from siad_msgs.msg import RunReset
+
+        from ..nodes.lockstep import to_stamp
+
+        if self._reset_pub is None:
+            qos = QoSProfile(
+                depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+            )
+            self._reset_pub = self.node.create_publisher(RunReset, topics.RUN_RESET, qos)
+        self._reset_pub.publish(
+            RunReset(stamp=to_stamp(time.time()), run=run, sequence=sequence, params_file=str(params_file))
+        )
 
     def spin(self, seconds: float):
         self.executor.spin_once(timeout_sec=seconds)
 
-    def open_start_gate(self):
-        """READY of the supervisor: the clock may start (an external flight software checked)."""
+    def open_start_gate(self, sequence: int = 0):
+        """READY of the supervisor: the clock may start (an external flight software checked).
+        SEQUENCE: the graph's runs before this one (its READY's next_step; nodes/clock.py)."""
         from siad_msgs.msg import StepAck
 
         from ..nodes.lockstep import qos_for
 
         if self._gate is None:
             self._gate = self.node.create_publisher(StepAck, topics.STEP_ACK, qos_for(topics.STEP_ACK))
-        self._gate.publish(StepAck(step=READY_STEP, next_step=0, node="siad_supervisor"))
+        self._gate.publish(StepAck(step=READY_STEP, next_step=sequence, node="siad_supervisor"))
         self.gate_published += 1
 
     def close(self):
@@ -364,6 +411,73 @@ class _StartFault(Exception):
     """A process died, or the user interrupted, before sim time started."""
 
 
+class GraphSession:
+    """A graph kept up between runs (module docstring, "Many runs, one graph").
+
+    Run(spec, RunOptions(..., session=session)).execute() starts the graph on its first call
+    and parks it after a run without a fault; the next call with a spec of the same process
+    layout resets the parked graph instead of starting processes. close() stops it (nothing is
+    recording then: a parked graph's last bag is finished). The session's folder holds the
+    processes' logs and the control file (nodes.lockstep.CONTROL_ENV)."""
+
+    def __init__(self):
+        import tempfile
+
+        self.dir = Path(tempfile.mkdtemp(prefix="siad-graph-session-"))
+        self.control = self.dir / "control.json"
+        self.parked: dict | None = None
+        self.sequence = 0  # runs the parked graph flew
+        self.graphs_started = 0
+        self.resets = 0
+
+    def write_control(self, sequence: int, params_file: str = "", output_dir: str = "") -> None:
+        write_atomic(
+            self.control,
+            json.dumps({"sequence": sequence, "params_file": params_file, "output_dir": output_dir}) + "\n",
+        )
+
+    def take(self, key) -> dict | None:
+        """The parked graph if it can fly a run with this layout KEY, else None (a parked graph
+        of another layout is stopped)."""
+        if self.parked is not None and self.parked["key"] != key:
+            self.close_graph()
+        parked, self.parked = self.parked, None
+        return parked
+
+    def park(self, graph: dict, sequence: int) -> None:
+        self.parked, self.sequence = graph, sequence
+
+    def close_graph(self) -> None:
+        """Stop the parked graph's processes (phase 2 for the nodes, SIGINT for the recorder)."""
+        parked, self.parked = self.parked, None
+        if parked is None:
+            return
+        children = parked["children"]
+        order = [
+            [c for c in children if c.name not in ("recorder", "rerun_bridge")],
+            [c for c in children if c.name in ("recorder", "rerun_bridge")],
+        ]
+        for group in order:
+            for c in group:
+                if c.process.poll() is None:
+                    c.process.send_signal(signal.SIGINT if c.name in ("fsw", "recorder") else signal.SIGUSR2)
+            deadline = time.monotonic() + 5.0
+            for c in group:
+                try:
+                    c.process.wait(timeout=max(0.05, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    c.process.kill()
+                    c.process.wait()
+        parked["supervisor"].close()
+        parked["lock"].release()
+
+    def close(self) -> None:
+        import shutil
+
+        self.close_graph()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
 class Run:
     """One run of the graph (see the module docstring)."""
 
@@ -376,6 +490,25 @@ class Run:
         self.fsw_socket = None
         self.fsw_node = NODE_NAMES["deploy_logic"]
         self.start_deadline = time.monotonic() + options.setting("run.start_timeout_s")
+        self.session = options.session
+        self.graph = {"sequence": 0, "fresh": True}  # the graph's runs before this one
+        self.logs_dir = (self.session.dir if self.session else self.out) / "logs"
+
+    def reuse_key(self) -> tuple:
+        """What a parked graph must share with this run to fly it: the process layout."""
+        fsw = self.spec.fsw
+        return (
+            self.options.process_per_node,
+            fsw.kind == "external",
+            tuple(fsw.command or ()),
+            fsw.node,
+            fsw.cwd,
+            self.options.rerun,
+            self.options.replay_sensors,
+            self.lockstep,
+            # a team's node learns the rates from its environment (fsw_environment), at its start
+            fsw_environment(self.spec, self.lockstep) if fsw.kind == "external" else None,
+        )
 
     # -- the flight software -------------------------------------------------------------------
     def start_flight_software(self, env: dict, domain: int) -> str | None:
@@ -393,7 +526,7 @@ class Run:
                 flush=True,
             )
         if fsw.command is not None:
-            logs = self.out / "logs"
+            logs = self.logs_dir
             logs.mkdir(parents=True, exist_ok=True)
             # a team's node runs as the contract tells teams to run theirs (LOCALHOST)
             child_env = {**env, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
@@ -472,7 +605,7 @@ class Run:
         return head + ["--ros-args", "--params-file", str(params_file), "--log-level", "warn"]
 
     def start(self, env, params_file):
-        logs = self.out / "logs"
+        logs = self.logs_dir
         logs.mkdir(parents=True, exist_ok=True)
         # The recorder first, so that it is up before the first publisher is matched.
         for name, nodes in sorted(self.layout(), key=lambda g: g[0] != "recorder"):
@@ -549,45 +682,68 @@ class Run:
             raise ConfigurationError(
                 f"--out {self.out}: holds a recording already; accepted is a new or empty folder"
             )
-        params_file = self.out / "params.yaml"
-        lock = DomainLock(self.options.ros_domain)
-        env = os.environ.copy()
-        discovery = discovery_range()
-        env.update(
-            {
-                "ROS_DOMAIN_ID": str(lock.domain),
-                "ROS_AUTOMATIC_DISCOVERY_RANGE": discovery,
-                "PYTHONUNBUFFERED": "1",
-            }
-        )
-        env.update(self.options.extra_env)
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
+        params_file = (self.out / "params.yaml").resolve()
+        session = self.session
+        parked = session.take(self.reuse_key()) if session is not None else None
+        sequence = session.sequence if parked is not None else 0
+        self.graph = {"sequence": sequence, "fresh": parked is None}
+        if parked is not None:
+            lock, env = parked["lock"], parked["env"]
+            self.supervisor, self.children = parked["supervisor"], parked["children"]
+            self.fsw_socket, self.fsw_node = parked["fsw_socket"], parked["fsw_node"]
+            self.supervisor.new_run()
+            self.supervisor.on_event = None if self.options.quiet else self._print_event
+        else:
+            lock = DomainLock(self.options.ros_domain)
+            env = os.environ.copy()
+            discovery = discovery_range()
+            env.update(
+                {
+                    "ROS_DOMAIN_ID": str(lock.domain),
+                    "ROS_AUTOMATIC_DISCOVERY_RANGE": discovery,
+                    "PYTHONUNBUFFERED": "1",
+                }
+            )
+            env.update(self.options.extra_env)
+            if session is not None:
+                from ..nodes.lockstep import CONTROL_ENV
+
+                env[CONTROL_ENV] = str(session.control)
+            os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
         started = time.monotonic()
         self.marks = {"command": self.options.started or started}
         fault = None
         published = {}
+        parked_now = False
         stats_dir.mkdir(parents=True, exist_ok=True)
         handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-        self.supervisor = Supervisor(lock.domain, None if self.options.quiet else self._print_event)
+        if parked is None:
+            self.supervisor = Supervisor(lock.domain, None if self.options.quiet else self._print_event)
         try:
             try:
                 for s in handlers:
                     signal.signal(s, self._on_signal)
-                fsw_node = self.start_flight_software(env, lock.domain)
-                write_atomic(
-                    params_file,
-                    yaml.safe_dump(
-                        node_parameters(self.spec, self.options, stats_dir, bag_dir, fsw_node),
-                        sort_keys=False,
-                    ),
-                )
-                self.start(env, params_file)
-                if self.fsw_socket is not None:
-                    self.fsw_socket.check(self.supervisor.spin, self.start_deadline, self._alive)
-                    self.fsw_socket.wait_until_recorded(
-                        self.supervisor.spin, self.start_deadline, self._alive, self.supervisor
+                if parked is not None:
+                    self.reset(sequence, params_file, stats_dir, bag_dir)
+                else:
+                    if session is not None:
+                        session.graphs_started += 1
+                    fsw_node = self.start_flight_software(env, lock.domain)
+                    write_atomic(
+                        params_file,
+                        yaml.safe_dump(
+                            node_parameters(self.spec, self.options, stats_dir, bag_dir, fsw_node),
+                            sort_keys=False,
+                        ),
                     )
-                    self.supervisor.open_start_gate()
+                    self.start(env, params_file)
+                    if self.fsw_socket is not None:
+                        self.fsw_socket.check(self.supervisor.spin, self.start_deadline, self._alive)
+                        self.fsw_socket.wait_until_recorded(
+                            self.supervisor.spin, self.start_deadline, self._alive, self.supervisor
+                        )
+                        self.supervisor.announce_run(self.spec.index, 0, params_file)
+                        self.supervisor.open_start_gate()
                 write_atomic(
                     self.out / "processes.json",
                     json.dumps(
@@ -609,39 +765,32 @@ class Run:
                 fault = str(exc)
             except FlightSoftwareError as exc:
                 fault = str(exc)
-            sim = [c for c in self.children if c.name not in ("recorder", "rerun_bridge", "fsw")]
-            team = [c for c in self.children if c.name == "fsw"]
-            quick = fault is not None  # a fault or an interrupt: end within about a second
-            self.kill_stopped()  # a frozen process answers no signal
-            self.signal(sim, signal.SIGUSR1)  # phase 1: write stats, keep serving the recorder
-            published = self.all_published(self.wait_for_stats(stats_dir, sim, 0.3 if quick else 3.0))
-            self.wait_for_recorder(published, timeout=0.5 if quick else 20.0)
-            self.stop(sim + team, {"fsw": signal.SIGINT}, signal.SIGUSR2, grace=1.0 if quick else 5.0)
-            self.kill_stopped()
-            # A node may still have published between its phase-1 stats and its exit (paced mode:
-            # the last step's acknowledgements race the end): count again from the final stats.
-            final = self.all_published(stats_dir)
-            if final != published:
-                self.wait_for_recorder(final, timeout=0.5 if quick else 5.0)
-                published = final
-            self.stop(
-                [c for c in self.children if c.name in ("recorder", "rerun_bridge")],
-                {},
-                signal.SIGINT,
-                grace=2.5 if quick else 15.0,
-            )
-            recorder = self.child("recorder")
-            if fault is None and recorder is not None and recorder.process.returncode not in (0, None):
-                fault = self.describe_exit(recorder, recorder.process.returncode)  # e.g. the disk is full
-            if fault is None and self.interrupted:  # SIGINT/SIGTERM during the shutdown phases
-                fault = "interrupted (SIGINT/SIGTERM)"
+            if fault is None and session is not None:
+                published = self.park(stats_dir, bag_dir, sequence)
+                parked_now = published is not None
+            if not parked_now:
+                fault, published = self.shut_down(fault, stats_dir)
         finally:
-            self.kill_all()
             for s, h in handlers.items():
                 signal.signal(s, h)
             self.events = list(self.supervisor.events)
-            self.supervisor.close()
-            lock.release()
+            if parked_now:
+                session.park(
+                    {
+                        "key": self.reuse_key(),
+                        "lock": lock,
+                        "env": env,
+                        "supervisor": self.supervisor,
+                        "children": self.children,
+                        "fsw_socket": self.fsw_socket,
+                        "fsw_node": self.fsw_node,
+                    },
+                    sequence + 1,
+                )
+            else:
+                self.kill_all()
+                self.supervisor.close()
+                lock.release()
         self.marks["stopped"] = time.monotonic()
         step0 = read_json(stats_dir / "clock.json").get("step0_monotonic")
         if step0 is not None:  # CLOCK_MONOTONIC, the same clock in every process
@@ -651,6 +800,114 @@ class Run:
         )
         write_summary(self.out, summary)
         return summary
+
+    def shut_down(self, fault, stats_dir: Path):
+        """Stop the graph in phases, so that the recorder gets everything; (fault, published)."""
+        sim = [c for c in self.children if c.name not in ("recorder", "rerun_bridge", "fsw")]
+        team = [c for c in self.children if c.name == "fsw"]
+        quick = fault is not None  # a fault or an interrupt: end within about a second
+        self.kill_stopped()  # a frozen process answers no signal
+        self.signal(sim, signal.SIGUSR1)  # phase 1: write stats, keep serving the recorder
+        published = self.all_published(self.wait_for_stats(stats_dir, sim, 0.3 if quick else 3.0))
+        self.wait_for_recorder(published, timeout=0.5 if quick else 20.0)
+        self.stop(sim + team, {"fsw": signal.SIGINT}, signal.SIGUSR2, grace=1.0 if quick else 5.0)
+        self.kill_stopped()
+        # A node may still have published between its phase-1 stats and its exit (paced mode:
+        # the last step's acknowledgements race the end): count again from the final stats.
+        final = self.all_published(stats_dir)
+        if final != published:
+            self.wait_for_recorder(final, timeout=0.5 if quick else 5.0)
+            published = final
+        self.stop(
+            [c for c in self.children if c.name in ("recorder", "rerun_bridge")],
+            {},
+            signal.SIGINT,
+            grace=2.5 if quick else 15.0,
+        )
+        recorder = self.child("recorder")
+        if fault is None and recorder is not None and recorder.process.returncode not in (0, None):
+            fault = self.describe_exit(recorder, recorder.process.returncode)  # e.g. the disk is full
+        if fault is None and self.interrupted:  # SIGINT/SIGTERM during the shutdown phases
+            fault = "interrupted (SIGINT/SIGTERM)"
+        return fault, published
+
+    # -- many runs, one graph -------------------------------------------------------------------
+    def _recorder_at(self, output_dir: str, what: str) -> None:
+        """Until the recorder's status reports OUTPUT_DIR (_StartFault after the start timeout)."""
+        deadline = time.monotonic() + self.options.setting("run.start_timeout_s")
+        while self.supervisor.recorder_output_dir != output_dir:
+            self._alive()
+            if time.monotonic() >= deadline:
+                raise _StartFault(f"reset: the recorder did not {what} in time (process 'recorder' hangs)")
+            self.supervisor.spin(0.02)
+
+    def reset(self, sequence: int, params_file: Path, stats_dir: Path, bag_dir: Path) -> None:
+        """Fly this run on the parked graph: the recorder switches to this run's bag first (so
+        it records the first READY), then every node process rebuilds its nodes from this run's
+        params file, and the supervisor announces the run to a team's node and opens its gate."""
+        session = self.session
+        session.resets += 1
+        write_atomic(
+            params_file,
+            yaml.safe_dump(
+                node_parameters(self.spec, self.options, stats_dir, bag_dir, self.fsw_node, sequence),
+                sort_keys=False,
+            ),
+        )
+        session.write_control(sequence, str(params_file), str(bag_dir))
+        self.signal([self.child("recorder")], signal.SIGHUP)
+        self._recorder_at(str(bag_dir), "start the run's bag")
+        if self.fsw_socket is not None:
+            self.fsw_socket.received.clear()
+        self.signal(
+            [c for c in self.children if c.name not in ("recorder", "rerun_bridge", "fsw")], signal.SIGHUP
+        )
+        if self.fsw_socket is not None:
+            self.supervisor.announce_run(self.spec.index, sequence, params_file)
+            self.supervisor.open_start_gate(sequence)
+
+    def park(self, stats_dir: Path, bag_dir: Path, sequence: int) -> dict | None:
+        """End a run without stopping the graph: every node's stats, the recorder holding every
+        published message, the bag finished. The published counts, or None if the recorder
+        fell short (the graph is then shut down as usual, which reports it)."""
+        sim = [c for c in self.children if c.name not in ("recorder", "rerun_bridge", "fsw")]
+        self.signal(sim, signal.SIGUSR1)  # write the stats; the clock's process already did
+        published = self.all_published(self.wait_for_stats(stats_dir, sim, 3.0))
+        if self.interrupted or not self.wait_for_recorder(published, timeout=20.0):
+            return None
+        self.session.write_control(sequence)
+        self.signal([self.child("recorder")], signal.SIGHUP)
+        try:
+            self._recorder_at("", "finish the run's bag")
+            # No node until the next run, and none that discovery still remembers: a publisher
+            # of the next run must not count a subscription of this one as matched.
+            self.signal(sim, signal.SIGHUP)
+            self._wait_until_gone(sim)
+        except _StartFault:
+            return None
+        return published
+
+    def _wait_until_gone(self, children) -> None:
+        """Until the supervisor's view of the graph holds no endpoint of the nodes of CHILDREN."""
+        gone = {self.node_name(n) for c in children for n in c.nodes}
+        deadline = time.monotonic() + 10.0
+        while True:
+            self._alive()
+            left = {
+                info.node_name
+                for topic in (*topics.TYPES, topics.RECORDER_STATUS)
+                for infos in (
+                    self.supervisor.node.get_publishers_info_by_topic(topic),
+                    self.supervisor.node.get_subscriptions_info_by_topic(topic),
+                )
+                for info in infos
+                if info.node_name in gone
+            }
+            if not left:
+                return
+            if time.monotonic() >= deadline:
+                raise _StartFault(f"park: {', '.join(sorted(left))} still in the ROS graph after 10 s")
+            self.supervisor.spin(0.01)
 
     def _on_signal(self, signum, frame):
         self.interrupted = True
@@ -757,6 +1014,8 @@ class Run:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             received = self.supervisor.recorder_counts
+            if self.supervisor.recorder_output_dir not in (None, str(self.out / "bag")):
+                received = None  # counts of another run's bag
             if received is not None and all(
                 received.get(t, 0) >= n for t, n in published.items() if t in topics.TYPES
             ):

@@ -6,6 +6,12 @@ commands, state history and faults (its stats file), the truth at each step
 (the recorded trajectory and pitch topics) and the vehicle events, into the
 same RunObservation the in-process engine produces, so both are judged alike.
 Each call picks its own free ROS domain, so --jobs > 1 works.
+
+One graph for many runs: by default (reuse_graph=True) a process keeps its graph up between
+calls (one orchestrator.GraphSession per process: a local --jobs worker, or the campaign's own
+process): the first run starts it, every later run resets it (orchestrator module docstring).
+After a faulted run the graph is stopped and the next run starts a fresh one. close_sessions()
+stops the graph; it also runs when the process exits.
 """
 
 from __future__ import annotations
@@ -40,6 +46,50 @@ def truth_by_step(bag_dir: Path):
     return {k: (mach[k], *pitch[k]) for k in mach if k in pitch}
 
 
+def fsw_records(bag_dir: Path) -> tuple[list, list, list]:
+    """(commands, state history, faults) of the flight software from a recording, for a team's
+    external node (which writes no stats file): every /deploy/command as Command.as_dict()
+    keys, the states of /deploy/status where they change (names from DeployLogicStatus.STATE_*,
+    'OTHER' for a plug-in's own), and each distinct non-empty status fault, in order."""
+    from rclpy.serialization import deserialize_message
+    from siad_msgs.msg import DeployCommand, DeployLogicStatus
+
+    from ..fsw.ros import STATE_CODES
+    from ..recording import open_bag
+
+    names = {code: name for name, code in STATE_CODES.items()}
+    commands, history, faults = [], [], []
+    statuses = []
+    for message in open_bag(bag_dir).messages([topics.DEPLOY_COMMAND, topics.DEPLOY_STATUS]):
+        if message.topic == topics.DEPLOY_COMMAND:
+            c = deserialize_message(bytes(message.data), DeployCommand)
+            commands.append(
+                {
+                    "command": "SIAD_DEPLOY"
+                    if c.command == DeployCommand.SIAD_DEPLOY
+                    else "PARACHUTE_DEPLOY",
+                    "reason": c.reason,
+                    "state": names.get(c.state, "OTHER"),
+                    "sensed_mach": c.sensed_mach,
+                    "sensed_alpha": c.sensed_alpha,
+                    "sensed_alpha_envelope": c.sensed_alpha_envelope,
+                    "sim_time": c.sim_time,
+                    "step": c.step,
+                }
+            )
+        else:
+            statuses.append(deserialize_message(bytes(message.data), DeployLogicStatus))
+    for status in sorted(statuses, key=lambda m: m.step):
+        state = names.get(status.state, "OTHER")
+        if not history or history[-1]["state"] != state:
+            t = status.stamp.sec + status.stamp.nanosec * 1e-9
+            history.append({"step": status.step, "time": t, "state": state})
+        if status.fault and status.fault not in faults:
+            faults.append(status.fault)
+    commands.sort(key=lambda c: c["step"])
+    return commands, history, faults
+
+
 def history_of(truth: dict, end_step: int, dt: float) -> dict:
     """RunObservation.history (campaign.engine.HISTORY_KEYS) from truth_by_step, steps 0..end_step."""
     steps = np.array(sorted(k for k in truth if k <= end_step), dtype=np.int64)
@@ -52,7 +102,37 @@ def history_of(truth: dict, end_step: int, dt: float) -> dict:
     }
 
 
-def run_campaign_case(spec, keep_dir: str | None = None, settings: dict | None = None) -> RunObservation:
+_SESSIONS: dict = {}  # os.getpid(): the GraphSession of this process
+
+
+def graph_session():
+    """This process's GraphSession (created on first use; closed at exit)."""
+    import atexit
+    import multiprocessing.util
+    import os
+
+    from .orchestrator import GraphSession
+
+    session = _SESSIONS.get(os.getpid())
+    if session is None:  # (a forked pool worker inherits the parent's dict, not its graph)
+        session = _SESSIONS[os.getpid()] = GraphSession()
+        atexit.register(close_sessions)
+        multiprocessing.util.Finalize(None, close_sessions, exitpriority=100)  # pool workers
+    return session
+
+
+def close_sessions() -> None:
+    """Stop this process's parked graph, if any."""
+    import os
+
+    session = _SESSIONS.pop(os.getpid(), None)
+    if session is not None:
+        session.close()
+
+
+def run_campaign_case(
+    spec, keep_dir: str | None = None, settings: dict | None = None, reuse_graph: bool = True
+) -> RunObservation:
     import os
 
     from .orchestrator import Run, RunOptions
@@ -64,13 +144,21 @@ def run_campaign_case(spec, keep_dir: str | None = None, settings: dict | None =
         summary = Run(
             spec,
             RunOptions(
-                out_dir=tmp / f"run-{spec.index:05d}", quiet=True, write_rrd=False, settings=settings or {}
+                out_dir=tmp / f"run-{spec.index:05d}",
+                quiet=True,
+                write_rrd=False,
+                settings=settings or {},
+                session=graph_session() if reuse_graph else None,
             ),
         ).execute()
         out = Path(summary["bag"]).parent
         if summary["status"] != "ok":
             return RunObservation(end_reason=f"error: {summary['fault']}", engine="ros-graph")
-        stats = json.loads((out / "stats" / "deploy_logic.json").read_text())
+        if spec.fsw.kind == "external":
+            commands, history, faults = fsw_records(out / "bag")
+            stats = {"commands": commands, "history": history, "faults": faults}
+        else:
+            stats = json.loads((out / "stats" / "deploy_logic.json").read_text())
         truth = truth_by_step(out / "bag")
         chute = [c for c in stats["commands"] if c["command"] == "PARACHUTE_DEPLOY"]
         end = next(e for e in summary["events"] if e["event"] == "RUN_END")

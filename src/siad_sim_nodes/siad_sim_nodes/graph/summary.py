@@ -147,10 +147,17 @@ def build_summary(
         ],
         "node_busy_s": {name: s.get("busy_seconds") for name, s in stats.items()},
         "fsw": fsw_summary(run, stats),
+        "graph": {**getattr(run, "graph", {"sequence": 0, "fresh": True}), "parked": run_parked(run)},
         "ros_domain": domain,
         "bag": str(bag_dir),
         "params": str(Path(run.out) / "params.yaml"),
     }
+
+
+def run_parked(run) -> bool:
+    """Whether the graph stayed up after this run, for the next one (a GraphSession's)."""
+    session = getattr(run, "session", None)
+    return session is not None and session.parked is not None
 
 
 def fsw_summary(run, stats: dict) -> dict:

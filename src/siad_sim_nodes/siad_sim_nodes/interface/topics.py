@@ -15,6 +15,7 @@ DEPLOY_STATUS = "/deploy/status"
 VEHICLE_EVENTS = "/vehicle/events"
 STEP_ACK = "/lockstep/ack"
 RECORDER_STATUS = "/recorder/status"
+RUN_RESET = "/siad/run"
 
 TYPES = {
     CLOCK: "rosgraph_msgs/msg/Clock",
@@ -27,7 +28,8 @@ TYPES = {
     VEHICLE_EVENTS: "siad_msgs/msg/VehicleEvent",
     STEP_ACK: "siad_msgs/msg/StepAck",
 }
-"""Every topic of a run, all recorded (RECORDER_STATUS is the recorder's own and is not)."""
+"""Every topic of a run, all recorded (RECORDER_STATUS, the recorder's own, and RUN_RESET, the
+supervisor's reset of a graph between runs, are control topics and are not)."""
 
 FSW_TOPICS = (DEPLOY_COMMAND, DEPLOY_STATUS)
 """Published by the flight software under test, which may be a team's node (any durability)."""

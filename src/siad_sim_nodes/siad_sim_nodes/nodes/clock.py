@@ -7,6 +7,14 @@ nodes/lockstep.py). If a participant owes an acknowledgement for longer than `ac
 of wall time, the run stops: the clock publishes RUN_END naming the node(s) and exits with
 status 3.
 
+A graph that flies several runs (`campaign --graph`) builds the clock anew for every run, but a
+team's external flight software and the supervisor's start gate outlive a run: their StepAck
+writers are transient local, so an old READY of theirs would reach the new clock at once.
+`persistent_nodes` names them, and their READY counts only if its next_step equals
+`ready_sequence` (RunReset.sequence: the runs the graph flew before; 0 for a fresh graph, so
+a node that never heard of resets is READY as always on a fresh graph); their StepAcks before
+that READY are an earlier run's and are ignored.
+
 The flight software's /deploy/status messages are its acknowledgements: `fsw_node` names the
 node they come from (siad_deploy_logic, or a team's external node). A status whose next_step
 is not after its step breaks the contract and stops the run.
@@ -48,6 +56,12 @@ class ClockNode(LockstepNode):
         )
         self.fsw_node = declare_plumbing(self, "fsw_node", "siad_deploy_logic", "a ROS node name")
         self.start_gates = [g for g in declare_plumbing(self, "start_gates", [""], "node names") if g]
+        self.persistent_nodes = {
+            n for n in declare_plumbing(self, "persistent_nodes", [""], "node names") if n
+        }
+        self.ready_sequence = declare_plumbing(
+            self, "ready_sequence", 0, "an integer >= 0", lambda v: isinstance(v, int) and v >= 0
+        )
         self.ack_timeout_s = self.parameters["ack_timeout_s"]
         self.start_timeout_s = self.parameters["start_timeout_s"]
         self.realtime_factor = self.parameters["realtime_factor"]
@@ -94,6 +108,11 @@ class ClockNode(LockstepNode):
 
     def on_ack(self, msg: StepAck):
         name = msg.node
+        if name in self.persistent_nodes:
+            if msg.step == READY_STEP and msg.next_step != self.ready_sequence:
+                return  # a READY of an earlier run of this graph
+            if msg.step != READY_STEP and name not in self.ready:
+                return  # an acknowledgement of an earlier run
         if name in self.start_gates and msg.step == READY_STEP:
             self.ready.add(name)
             self.try_start()
@@ -189,6 +208,14 @@ class ClockNode(LockstepNode):
             if not self.started and now - self.created > self.start_timeout_s:
                 missing = sorted((set(self.participants) | set(self.start_gates)) - self.ready)
                 missing = missing or ["/clock subscribers"]
+                unreset = [n for n in missing if n in self.persistent_nodes and self.ready_sequence > 0]
+                if unreset:
+                    self.fault(
+                        f"{', '.join(unreset)} did not reset: no READY with next_step={self.ready_sequence} "
+                        f"within {self.start_timeout_s:g} s of the reset (a node that outlives a run "
+                        "answers /siad/run with READY next_step=RunReset.sequence; docs/fsw_interface.md)"
+                    )
+                    return
                 self.fault(
                     f"graph not connected after {self.start_timeout_s:g} s: waiting for {', '.join(missing)}"
                 )
@@ -231,8 +258,8 @@ def pacing(lateness: list[float]) -> dict | None:
 def main(args=None):
     holder = {}
 
-    def make():
-        holder["clock"] = ClockNode()
+    def make(**kwargs):
+        holder["clock"] = ClockNode(**kwargs)
         return holder["clock"]
 
     status = run_nodes([make], args=args)

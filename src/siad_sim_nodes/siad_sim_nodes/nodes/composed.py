@@ -48,8 +48,8 @@ def main(args=None):
     created = {}
 
     def factory(name):
-        def make():
-            created[name] = classes[name]()
+        def make(**kwargs):
+            created[name] = classes[name](**kwargs)
             return created[name]
 
         return make

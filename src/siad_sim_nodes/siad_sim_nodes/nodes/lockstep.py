@@ -95,18 +95,20 @@ class NodeFault(RuntimeError):
 
 
 def qos_for(topic: str, subscriber: bool = False) -> QoSProfile:
-    """Reliable, deep QoS for every topic; transient local for the latched ones and acks.
+    """Reliable, deep, transient-local QoS for every topic.
+
+    Transient local, because a subscription matched late gets what was published before it:
+    in a graph that flies several runs (graph.orchestrator.GraphSession) a new node's
+    publisher can count a subscription of the run before, destroyed but not yet forgotten by
+    discovery, and start before the new one is matched. A volatile subscription (a team's,
+    an outside listener's) still matches these publishers and gets live samples only.
 
     subscriber=True: the QoS a subscription uses. On the topics a team's flight software
     publishes (/deploy/command, /deploy/status) it is VOLATILE, which matches a publisher of
     either durability (docs/fsw_interface.md); a TRANSIENT_LOCAL subscription would silently
-    never match a VOLATILE publisher. Every subscriber exists before step 0, so none misses a
-    sample that transient local would have kept."""
-    durability = (
-        DurabilityPolicy.TRANSIENT_LOCAL
-        if topic in topics.LATCHED_TOPICS or topic == topics.STEP_ACK
-        else DurabilityPolicy.VOLATILE
-    )
+    never match a VOLATILE publisher. (A team's node outlives the runs of a graph, so its
+    history is never wanted: its reset is the READY handshake of nodes/clock.py.)"""
+    durability = DurabilityPolicy.TRANSIENT_LOCAL
     if subscriber and topic in topics.FSW_TOPICS:
         durability = DurabilityPolicy.VOLATILE
     return QoSProfile(
@@ -345,6 +347,25 @@ PHASE_STATS = "SIGUSR1"
 """The orchestrator's shutdown phase 1: write the stats (published counts), keep serving."""
 PHASE_EXIT = "SIGUSR2"
 """The orchestrator's phase 2: exit now (the recorder holds every published message)."""
+RESET = "SIGHUP"
+"""The orchestrator's reset between the runs of one graph: build the nodes anew for the run
+that the control file (CONTROL_ENV) names."""
+CONTROL_ENV = "SIAD_SIM_CONTROL"
+"""Environment variable: the JSON control file of a graph that flies several runs,
+{"sequence": runs flown before this one, "params_file": the next run's ros__parameters YAML}."""
+
+
+def read_control() -> dict:
+    """The orchestrator's control file (CONTROL_ENV); RuntimeError if it is missing or bad."""
+    path = os.environ.get(CONTROL_ENV)
+    if not path:
+        raise RuntimeError(f"reset requested, but {CONTROL_ENV} names no control file")
+    try:
+        with open(path) as handle:
+            control = json.load(handle)
+        return {"sequence": int(control["sequence"]), "params_file": str(control["params_file"])}
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise RuntimeError(f"reset requested, but control file {path} is unreadable ({exc})") from None
 
 
 def run_nodes(node_factories, args=None) -> int:
@@ -354,6 +375,15 @@ def run_nodes(node_factories, args=None) -> int:
     magnitude against the SingleThreadedExecutor (measured: ~25 us against
     ~550 us per in-process hop on this machine), which is what makes lockstep
     at 100 Hz run many times faster than real time.
+
+    Reset (SIGHUP, from the orchestrator of a graph that flies several runs, after the run
+    ended and the recorder holds everything; read_control says what to do): with no params
+    file, every node is destroyed (the graph is parked: this process hosts no node until the
+    next run); with the params file of a new sequence, the nodes are built anew by their
+    factories, with that file as their own --params-file and no global arguments, so a reset
+    node is the node a fresh process would build -- same parameters, same state, same
+    messages -- without the process start and DDS participant discovery of a fresh graph.
+    NODE_FACTORIES take keyword arguments for rclpy.node.Node.
 
     Shutdown is two-phase, so that no reliable sample dies with its writer before
     the recorder has it: SIGUSR1 (from the orchestrator) writes every node's stats
@@ -376,8 +406,10 @@ def run_nodes(node_factories, args=None) -> int:
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     requests: list[int] = []
+    resets: list[int] = []
     for name in ("SIGINT", "SIGTERM", PHASE_STATS, PHASE_EXIT):
         signal.signal(getattr(signal, name), lambda number, frame: requests.append(number))
+    signal.signal(getattr(signal, RESET), lambda number, frame: resets.append(number))
     stop_now = {signal.SIGINT, signal.SIGTERM, getattr(signal, PHASE_EXIT)}
     nodes = []
     status = 0
@@ -390,20 +422,45 @@ def run_nodes(node_factories, args=None) -> int:
             except Exception as exc:
                 sys.stderr.write(f"{node.get_name()}: cannot write stats: {exc}\n")
 
-    try:
-        for factory in node_factories:
-            nodes.append(factory())
-        executor = EventsExecutor()
+    sequence = 0
+
+    def build(executor, **node_kwargs):
         done = Future()
-        for node in nodes:
+        for factory in node_factories:
+            node = factory(**node_kwargs)
+            nodes.append(node)
             node.done_future = done
             executor.add_node(node)
+        return done
+
+    try:
+        executor = EventsExecutor()
+        done = build(executor)
         # spin_until_future_complete stays in the executor's C++ loop between callbacks
         # (a Python spin_once loop cost ~30 us per callback more, measured in a profile);
         # the timeout returns to Python for signals. Without a timeout, the EventsExecutor
         # of rclpy 9.1.2 dispatches nothing. Once `done` is complete (the clock finished),
         # spin_until_future_complete returns at once: spin_once then, or the loop spins hot.
         while rclpy.ok() and not stop_now & set(requests):
+            if resets:
+                resets.clear()
+                control = read_control()
+                if not control["params_file"] or control["sequence"] > sequence:
+                    if nodes and not stats_written:
+                        write_all_stats()
+                    for node in nodes:
+                        executor.remove_node(node)
+                        node.destroy_node()
+                    nodes.clear()
+                    requests.clear()  # phase 1 of the run before was for the run before
+                    stats_written = False
+                if control["params_file"] and control["sequence"] > sequence:
+                    sequence = control["sequence"]
+                    done = build(
+                        executor,
+                        cli_args=["--ros-args", "--params-file", control["params_file"]],
+                        use_global_arguments=False,
+                    )
             if requests and not stats_written:
                 write_all_stats()
                 stats_written = True
@@ -429,7 +486,7 @@ def run_nodes(node_factories, args=None) -> int:
             raise
         status = 1
     except Exception as exc:
-        sys.stderr.write(f"siad-sim node fault during start-up: {type(exc).__name__}: {exc}\n")
+        sys.stderr.write(f"siad-sim node fault during start-up or reset: {type(exc).__name__}: {exc}\n")
         if os.environ.get("SIAD_SIM_DEBUG"):
             raise
         status = 1

@@ -42,6 +42,12 @@ Stop: SIGINT or SIGTERM. The node then takes whatever is still queued (until no 
 DRAIN_QUIET_S, at most DRAIN_MAX_S), finishes the MCAP (summary) and writes metadata.yaml.
 Orchestrators should wait until RecorderStatus shows the counts they published, then signal.
 
+Many runs in one graph (`campaign --graph`): SIGHUP makes the recorder read the orchestrator's
+control file (nodes.lockstep.CONTROL_ENV) and switch bags: it finishes the current bag (MCAP
+summary, metadata.yaml) and starts recording to the control file's `output_dir`, or, when
+that is '', records nothing until the next switch (between runs). RecorderStatus.output_dir
+says which bag the counts are of, so the orchestrator knows when the switch took effect.
+
 Disk full (or any failed write): the writer cuts the MCAP back to its last complete chunk
 (recording.writer), the node stops recording at once and the process exits with status
 EXIT_WRITE_FAILED after one line on stderr, `siad_recorder: error: BAG: cannot write the
@@ -154,10 +160,9 @@ class RecorderNode(Node):
             )
         self._flush_interval_s = float(flush)
 
-        self._writer = BagWriter(output_dir)
-        for topic in recorded:
-            self._writer.declare_topic(topic, topics.TYPES[topic])
         self._topics = recorded
+        self._output_dir = ""
+        self._writer = self._open(output_dir)
         self.failure: RecordingError | None = None
         """Set when a write failed; the node then records nothing more."""
         self._clock_ns = 0
@@ -181,9 +186,27 @@ class RecorderNode(Node):
             f"(flush every {self._flush_interval_s:g} s)"
         )
 
+    def _open(self, output_dir: str) -> BagWriter:
+        writer = BagWriter(output_dir)
+        for topic in self._topics:
+            writer.declare_topic(topic, topics.TYPES[topic])
+        self._output_dir = output_dir
+        self._clock_ns = 0
+        return writer
+
     @property
     def writer(self) -> BagWriter:
         return self._writer
+
+    def switch(self, output_dir: str) -> None:
+        """Finish the current bag and record to OUTPUT_DIR from now on ('' : record nothing
+        until the next switch). BagError if OUTPUT_DIR holds files already."""
+        self.close()
+        self._output_dir = ""
+        if output_dir and self.failure is None:
+            self._writer = self._open(output_dir)
+            self.get_logger().info(f"recording to {self._writer.folder}")
+        self.publish_status()
 
     @property
     def received(self) -> int:
@@ -191,11 +214,11 @@ class RecorderNode(Node):
         return sum(self._writer.counts.values())
 
     def _callback(self, topic: str):
-        writer = self._writer
         is_clock = topic == topics.CLOCK
 
         def on_message(data: bytes) -> None:
-            if self.failure is not None:
+            writer = self._writer
+            if self.failure is not None or writer.closed:  # closed: between the runs of a graph
                 return
             stamp = stamp_ns(data)
             if is_clock:
@@ -230,6 +253,9 @@ class RecorderNode(Node):
     def _tick(self) -> None:
         if self.failure is not None:
             return
+        if self._writer.closed:  # between runs: nothing to flush, but keep telling where it is
+            self.publish_status()
+            return
         if time.time() - self._writer.last_flush_wall_time >= self._flush_interval_s:
             try:
                 self._writer.flush()
@@ -252,6 +278,7 @@ class RecorderNode(Node):
         msg.publishers = [self._subscriptions_by_topic[t].get_publisher_count() for t in self._topics]
         msg.bytes_written = self._writer.bytes_written
         msg.last_flush_wall_time = self._writer.last_flush_wall_time
+        msg.output_dir = self._output_dir
         self._status.publish(msg)
 
     def drain(self, executor) -> None:
@@ -276,12 +303,37 @@ class RecorderNode(Node):
         self.get_logger().info(f"wrote {path}: {self.received} messages")
 
 
+def control_output_dir() -> str:
+    """The bag folder the orchestrator's control file names ('' : none); ConfigurationError if
+    the file is missing or unreadable."""
+    import json
+    import os
+
+    from .lockstep import CONTROL_ENV
+
+    path = os.environ.get(CONTROL_ENV, "")
+    try:
+        with open(path) as handle:
+            value = json.load(handle)["output_dir"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ConfigurationError(
+            f"switch requested, but control file {path!r} is unreadable ({exc})"
+        ) from None
+    if not isinstance(value, str):
+        raise ConfigurationError(
+            f"control file {path}: output_dir {value!r}: accepted is a folder path or ''"
+        )
+    return value
+
+
 def main(args=None) -> int:
     """Entry point `siad_recorder` (ROS arguments: --ros-args -p output_dir:=DIR ...)."""
     stop = threading.Event()
+    switches: list[int] = []
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
+    signal.signal(signal.SIGHUP, lambda number, frame: switches.append(number))
     node = None
     try:
         try:
@@ -296,6 +348,13 @@ def main(args=None) -> int:
         executor.add_node(node)
         while not stop.is_set() and node.failure is None:
             executor.spin_once(timeout_sec=0.1)
+            if switches:
+                switches.clear()
+                try:
+                    node.switch(control_output_dir())
+                except (ConfigurationError, RecordingError) as exc:
+                    sys.stderr.write(f"siad_recorder: error: {exc}\n")
+                    return 2 if isinstance(exc, ConfigurationError) else EXIT_WRITE_FAILED
         if node.failure is None:
             node.drain(executor)
             node.close()
