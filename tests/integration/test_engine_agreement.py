@@ -12,7 +12,9 @@ test, eight tests, 808 cases in all. Per case:
 - reference: core.pitch.integrate_pitch (solve_ivp RK45, exact crossings) on the run_case
   trajectory, stopped 1.5 s (three half-periods) after the later of the batch engine's two
   crossings, or run to the end when the batch engine finds none; a reference crossing later
-  than that would show as a missing one and fail;
+  than that would show as a missing one and fail. Its answers for all 808 cases are stored in
+  tests/fixtures/engine_agreement_reference.json (written by tools/engine_agreement_reference.py
+  with the same code, tests/engine_reference.py) and read from there;
 - stepper: core.stepper.StepSimulation node by node, with run_case's deploy rule, until
   both crossings are known or the run ends.
 Both figures of merit are compared: the instantaneous |alpha| (the paper's) and the
@@ -20,82 +22,56 @@ envelope, each within TOLERANCE of the others, or absent in all three. Measured 
 pairwise difference over each sweep's 202 cases, instantaneous / envelope; 12 min for the four
 at load 8 on 2 cores): lambda 3.5e-5 / 1.0e-4, cap 7.2e-5 / 5.4e-5, Delta Mach 2.0e-5 /
 2.2e-5, Delta alpha 1.0e-5 / 1.9e-5 -- fifty times inside the tolerance.
+
+The stored reference is checked against the live one on every 10th value of each sweep
+(indices 0, 10, ..., 100: 11 cases per test, 88 in all), each run with the t_stop of today's
+batch result, and must equal it within 1e-9 Mach (or be absent in both); a mismatch names the
+tool that regenerates the file. Why a subset suffices: the reference is deterministic -- the
+same code on the same inputs gives the same floats -- so the stored values can only go stale
+through a change of the code or data they come from (the integrator, the trajectory, the
+tables, the sweeps), and such a change moves the answers of many cases of a sweep at once; 11
+values spread evenly over each parameter's range, on both SIADs, catch it at about a tenth of
+the former reference cost (the full 808 remain one tool run away). Why 1e-9 Mach: on one
+machine the comparison could be exact, but another CPU, BLAS or libm may round the last bits
+differently; 1e-9 leaves room for that only, five orders below the engines' agreement (1e-4)
+and the tolerance (0.005), so any real change of the reference fails.
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
+from engine_reference import (
+    AGREEMENT_FIXTURE,
+    AGREEMENT_TOOL,
+    FIGURES,
+    LIVE_EVERY,
+    LIVE_TOLERANCE,
+    SIADS,
+    SWEEPS,
+    close,
+    load_fixture,
+    reference,
+    regenerate_hint,
+    siad_trajectory,
+    stop_time,
+    sweep_configs,
+)
 
 from siad_sim_nodes.batch import run_batch
-from siad_sim_nodes.core import CaseConfig, DampingParameterization
-from siad_sim_nodes.core import simulation as sim
-from siad_sim_nodes.core.atmosphere import make_atmosphere
-from siad_sim_nodes.core.metrics import value_at
-from siad_sim_nodes.core.pitch import integrate_pitch
 from siad_sim_nodes.core.stepper import StepSimulation
-from siad_sim_nodes.core.trajectory import MachTrigger, TrajectoryHistory, integrate_trajectory
 
 TOLERANCE = 0.005  # Mach, the issue's
-SWEEPS = {
-    "scale": np.round(np.linspace(0.0, 1.0, 101), 10),  # lambda 0:1:0.01, the issue's sweep
-    "cmq_max": np.round(np.linspace(0.1, 3.1, 101), 10),
-    "delta_mach": np.round(np.linspace(0.0, 1.5, 101), 10),
-    "delta_alpha_deg": np.round(np.linspace(0.0, 4.0, 101), 10),
-}
-SIADS = ("isotensoid", "tension_cone")
-STOP_AFTER_S = 1.5
 
 
 @pytest.fixture(scope="module")
-def trajectories():
-    """run_case's trajectory per SIAD (damping does not change it)."""
+def stored():
+    """The stored reference answers per (siad, parameter): a list of rows in sweep order."""
     out = {}
-    for siad in SIADS:
-        config = CaseConfig(siad=siad)
-        atmosphere = make_atmosphere()
-        vehicle = sim.build_vehicle(config)
-        out[siad] = integrate_trajectory(
-            vehicle,
-            atmosphere,
-            sim.initial_trajectory_state(config, atmosphere),
-            config.dt,
-            config.end,
-            MachTrigger(config.deploy_mach, config.deploy_check_every),
-        )
+    for row in load_fixture(AGREEMENT_FIXTURE)["cases"]:
+        out.setdefault((row["siad"], row["parameter"]), []).append(row)
     return out
-
-
-def reference(config, trajectory, t_stop):
-    vehicle = sim.build_vehicle(config)
-    tr = trajectory
-    aero = vehicle.aero_arrays(tr.mach, tr.aero.inflation_fraction)
-    history = TrajectoryHistory(
-        tr.time,
-        tr.velocity,
-        tr.flight_path_angle,
-        tr.altitude,
-        tr.mach,
-        tr.density,
-        tr.speed_of_sound,
-        tr.dynamic_pressure,
-        aero,
-        tr.deploy_time,
-        tr.end_reason,
-        tr.dt,
-    )
-    nodes = sim.pitch_nodes(history, vehicle)
-    stop = None if t_stop is None else min(t_stop, nodes.t_end)
-    init = config.initial
-    pitch = integrate_pitch(
-        nodes, math.radians(init.alpha_deg), math.radians(init.alpha_dot_deg), t_stop=stop, sample=False
-    )
-    return (
-        value_at(pitch.crossing_time, tr.time, tr.mach),
-        value_at(pitch.envelope_crossing_time, tr.time, tr.mach),
-    )
 
 
 def stepper(config):
@@ -120,18 +96,25 @@ def difference(a, b):
 @pytest.mark.timeout(1800)
 @pytest.mark.parametrize("siad", SIADS)  # one SIAD per test: eight tests balance over xdist workers
 @pytest.mark.parametrize("parameter", list(SWEEPS))
-def test_engines_agree_on_a_dense_sweep(parameter, siad, trajectories):
-    configs = [
-        CaseConfig(siad=siad, damping=DampingParameterization(**{parameter: float(v)}))
-        for v in SWEEPS[parameter]
-    ]
+def test_engines_agree_on_a_dense_sweep(parameter, siad, stored):
+    configs = sweep_configs(parameter, siad)
+    rows = stored.get((siad, parameter), [])
+    values = [float(v) for v in SWEEPS[parameter]]
+    assert [r["value"] for r in rows] == values, f"{siad} {parameter}: not the stored sweep; " + (
+        regenerate_hint(AGREEMENT_TOOL)
+    )
     batch = run_batch(configs)
-    worst = {"mach_alpha_10": 0.0, "mach_alpha_10_envelope": 0.0}
-    failures = []
-    for config, b in zip(configs, batch):
-        times = [t for t in (b.time_alpha_limit, b.time_alpha_limit_envelope) if t is not None]
-        t_stop = max(times) + STOP_AFTER_S if len(times) == 2 else None
-        ref = reference(config, trajectories[config.siad], t_stop)
+    worst = {name: 0.0 for name in FIGURES}
+    failures, stale = [], []
+    for i, (config, b, row) in enumerate(zip(configs, batch, rows)):
+        ref = tuple(row[name] for name in FIGURES)
+        if i % LIVE_EVERY == 0:  # the stored reference is today's: recompute it live
+            live = reference(config, siad_trajectory(config.siad), stop_time(b))
+            stale += [
+                f"{config.siad} {parameter}={row['value']} {name}: live {live[k]}, stored {ref[k]}"
+                for k, name in enumerate(FIGURES)
+                if not close(live[k], ref[k], LIVE_TOLERANCE)
+            ]
         stp = stepper(config)
         bat = (b.mach_alpha_limit, b.mach_alpha_limit_envelope)
         for k, name in enumerate(worst):
@@ -143,4 +126,10 @@ def test_engines_agree_on_a_dense_sweep(parameter, siad, trajectories):
                     f"{config.siad} {parameter}={value} {name}: ref {ref[k]}, step {stp[k]}, batch {bat[k]}"
                 )
     print(f"{siad} {parameter}: largest pairwise differences {worst}")
+    assert not stale, (
+        f"the stored reference differs from the live one by more than {LIVE_TOLERANCE} Mach; "
+        + regenerate_hint(AGREEMENT_TOOL)
+        + "\n"
+        + "\n".join(stale[:10])
+    )
     assert not failures, "\n".join(failures[:10])

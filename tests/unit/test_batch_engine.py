@@ -12,6 +12,19 @@ for core/pitch.py). The oracle of this test is therefore the reference's event c
 its own node samples reach the limit earlier, the crossing in those samples
 (metrics.first_crossing_time); `corrected` counts such cases (none with the current tables and
 seed).
+
+The 200 reference summaries (engine_reference.reference_summary, the fields the tests read) are
+stored in tests/fixtures/batch_reference_200.json, written by tools/batch_reference.py with the
+same code. Every 10th case (20 cases: 0, 10, ..., 190, those whose alpha histories
+test_histories_follow_the_reference compares) is recomputed live and must equal the stored one:
+exactly in the fields the tests compare exactly (end of run, deployment, `corrected`, and
+whether 10 deg is reached), within 1e-9 in the floats they compare with a tolerance (M_alpha=10,
+its time, the peak |alpha|); a mismatch names the tool that regenerates the file. The reference
+is deterministic (same code, same inputs, same floats), so stored values go stale only through
+a change of the code or data they come from, which moves many of the cases at once; 20 cases
+spread over the seed's draws catch it at a tenth of the former cost, and 1e-9 (five orders
+below the 0.005 Mach tolerance and the measured 5.5e-5) leaves room only for BLAS/libm rounding
+differences across machines.
 """
 
 from __future__ import annotations
@@ -22,6 +35,21 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from engine_reference import (
+    BATCH_CASES,
+    BATCH_CLOSE,
+    BATCH_FIELDS,
+    BATCH_FIXTURE,
+    BATCH_SEED,
+    BATCH_TOOL,
+    LIVE_EVERY,
+    LIVE_TOLERANCE,
+    case_key,
+    close,
+    load_fixture,
+    reference_summary,
+    regenerate_hint,
+)
 
 from siad_sim_nodes.batch import engine as batch_engine
 from siad_sim_nodes.batch.cases import random_cases
@@ -29,30 +57,14 @@ from siad_sim_nodes.batch.engine import _hermite_first_reach, run_batch
 from siad_sim_nodes.batch.trajectory import integrate_flight
 from siad_sim_nodes.core import CaseConfig, DampingParameterization, InitialState, run_case
 from siad_sim_nodes.core.atmosphere import make_atmosphere
-from siad_sim_nodes.core.metrics import first_crossing_time
 from siad_sim_nodes.core.pitch import pitch_terms
 from siad_sim_nodes.core.simulation import build_vehicle, initial_trajectory_state
 from siad_sim_nodes.core.trajectory import MachTrigger, integrate_trajectory
 from siad_sim_nodes.errors import ConfigurationError
 
 MACH_TOLERANCE = 0.005  # the issue's; measured 5.5e-5
-SEED = 20240611
-CASES = 200
-
-
-def reference_summary(config):
-    """run_case's summary plus the oracle crossing described in the module docstring."""
-    result = run_case(config)
-    summary = result.summary()
-    t_samples = first_crossing_time(result.time, result.alpha_deg, config.alpha_limit_deg)
-    t_event = summary["time_alpha_10_s"]
-    summary["corrected"] = False
-    if t_samples is not None and (t_event is None or t_samples < t_event - config.dt):
-        summary["time_alpha_10_s"] = t_samples
-        summary["mach_alpha_10"] = float(np.interp(t_samples, result.time, result.mach))
-        summary["corrected"] = True
-    summary["alpha_deg"] = result.alpha_deg
-    return summary
+SEED = BATCH_SEED
+CASES = BATCH_CASES
 
 
 def reference_trajectory(config):
@@ -123,9 +135,37 @@ def test_tabulated_atmosphere_trajectory_is_bitwise_the_reference(tmp_path):
 
 @pytest.fixture(scope="module")
 def agreement():
+    """The random cases, their reference summaries and the batch engine's results.
+
+    The summaries are the stored ones except every LIVE_EVERY-th, recomputed here (with its
+    alpha history) once checked against the stored one (the module docstring)."""
     cases = random_cases(CASES, SEED)
+    rows = load_fixture(BATCH_FIXTURE)["cases"]
+    hint = regenerate_hint(BATCH_TOOL)
+    stored_cases = [{"siad": row["siad"], "damping": row["damping"]} for row in rows]
+    assert stored_cases == [case_key(c) for c in cases], (
+        f"not the stored random_cases({CASES}, {SEED}); {hint}"
+    )
+    reference = [{name: row[name] for name in BATCH_FIELDS} for row in rows]
+    live_cases = list(range(0, CASES, LIVE_EVERY))
     with ProcessPoolExecutor(max_workers=2) as pool:
-        reference = list(pool.map(reference_summary, cases, chunksize=5))
+        live = list(pool.map(reference_summary, [cases[i] for i in live_cases], chunksize=2))
+    stale = []
+    for i, summary in zip(live_cases, live):
+        stored = reference[i]
+        stale += [
+            f"case {i} {name}: live {summary[name]!r}, stored {stored[name]!r}"
+            for name in BATCH_FIELDS
+            if not (
+                close(summary[name], stored[name], LIVE_TOLERANCE)
+                if name in BATCH_CLOSE
+                else summary[name] == stored[name]
+            )
+        ]
+        reference[i] = summary
+    assert not stale, f"the stored reference summaries differ from the live ones; {hint}\n" + "\n".join(
+        stale[:10]
+    )
     batch = run_batch(cases)
     return cases, reference, batch
 
@@ -179,7 +219,7 @@ def test_histories_follow_the_reference(agreement):
     """alpha at every node (histories=True) against the reference's samples, up to the crossing
     (after it both grow past 60 deg); and the full run gives the same M_alpha=10."""
     cases, reference, batch = agreement
-    picked = list(range(0, CASES, 10))
+    picked = list(range(0, CASES, LIVE_EVERY))  # the live reference summaries, with alpha_deg
     full = run_batch([cases[i] for i in picked], histories=True)
     for i, res in zip(picked, full):
         ref = reference[i]
