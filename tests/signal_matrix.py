@@ -3,8 +3,10 @@
 Used by tests/ros/test_signals.py (which asserts) and tools/fault_matrix.py (which measures and
 prints the table). Phases:
 - start: as soon as the run's processes exist (DIR/processes.json), before step 0;
-- lockstep: when the SIAD inflation starts (sim time 7.3 s of 21.1 s);
+- lockstep: when the SIAD inflation starts (sim time 7.3 s);
 - shutdown: when the run's RUN_END event arrives (the two-phase shutdown follows).
+The run is the default scenario cut at FLIGHT_S of sim time (`--set end.max_time=10.0`): every
+phase is still there, and the shutdown cells do not fly the 21.1 s of the whole default run.
 Processes: `parent` (the siad-sim command itself) or a child of DIR/processes.json.
 """
 
@@ -22,6 +24,9 @@ from pathlib import Path
 from helpers import ROOT, SIAD_SIM
 
 PHASE_MARKERS = {"lockstep": "SIAD inflation start", "shutdown": "run end"}
+FLIGHT_S = 10.0
+"""Sim time the cells fly at most: 2.7 s after the lockstep phase's marker (0.5 s of wall time
+at the graph's 5x real time), so a signal sent at the marker lands in lockstep."""
 
 
 @dataclass
@@ -64,6 +69,7 @@ def run_cell(
     from siad_sim_nodes.recording import open_bag, repair_bag
 
     argv = SIAD_SIM + ["run", "--out", str(out), "--no-rrd", "--ack-timeout", str(ack_timeout)]
+    argv += ["--set", f"end.max_time={FLIGHT_S}"]
     if process_per_node:
         argv.append("--process-per-node")
     run = subprocess.Popen(
