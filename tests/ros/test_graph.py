@@ -266,12 +266,13 @@ def test_bad_scenario_is_rejected_before_start(tmp_path, text, key):
 @pytest.mark.slow
 def test_bench_graph_reports_both_modes_with_start_and_stop_times():
     """The benchmark measures and asserts nothing; this checks only that it reports what
-    issue 11 asks of it: both modes, medians, start-to-step-0 and last-step-to-exit, the load."""
+    issue 11 asks of it: both modes, medians, start-to-step-0 and last-step-to-exit, the load,
+    and the next run on a reset graph (its start is the reset)."""
     result = run_cli("bench", "graph", "--runs", "1", "--json", timeout=300)
     assert result.returncode == 0, result.stderr
     report = json.loads(result.stdout)
     assert len(report["load_average_before"]) == 3 and report["runs_per_mode"] == 1
-    for mode in ("composed", "process-per-node"):
+    for mode in ("composed", "process-per-node", "composed, reset graph"):
         r = report["modes"][mode]
         assert r["real_time_factor_median"] > 0 and r["steps"] > 2000
         assert r["start_to_step0_s_median"] > 0 and r["last_step_to_exit_s_median"] > 0

@@ -1,10 +1,14 @@
-"""`siad-sim bench graph`: real-time factor of the nominal run in both process modes.
+"""`siad-sim bench graph`: real-time factor of the nominal run in both process modes, and the
+next run on a graph kept up (what `campaign --graph` does between runs).
 
 A benchmark: it measures and prints, it asserts nothing. For each mode it runs
 the default scenario (`siad-sim run` with no scenario: nominal isotensoid,
 100 Hz physics, 20 Hz deploy logic) and breaks the wall time per step into the
 time each node spends in its callbacks (message handling, physics, publishing)
 and the rest (DDS transport, executor wake-ups, waiting at the barrier).
+The third mode, "composed, reset graph", flies the same run on one composed graph that a
+warm-up run started and every run parks (orchestrator.GraphSession): its start is the reset of
+the parked graph to step 0, its stop the park (the bag finished, the nodes gone).
 """
 
 from __future__ import annotations
@@ -18,8 +22,8 @@ from pathlib import Path
 NODES = ("clock", "trajectory", "aero", "attitude", "sensors", "deploy_logic")
 
 
-MODES = ("composed", "process-per-node")
-GOALS = {"composed": 10.0, "process-per-node": 5.0}  # issue 11's real-time factors per mode
+MODES = ("composed", "process-per-node", "composed, reset graph")
+GOALS = {"composed": 10.0, "process-per-node": 5.0, "composed, reset graph": 10.0}  # issue 11's
 
 
 def _median(values):
@@ -34,27 +38,33 @@ def bench_graph(args) -> int:
     import os
 
     from ..config.scenario import default_scenario
-    from .orchestrator import Run, RunOptions
+    from .orchestrator import GraphSession, Run, RunOptions
     from .rosenv import ensure_ros_environment
 
     ensure_ros_environment(sys.argv[1:])
     spec = default_scenario().nominal()
     runs: dict = {mode: [] for mode in MODES}
     load_before = os.getloadavg()
-    with tempfile.TemporaryDirectory(prefix="siad-bench-") as tmp:
-        for i in range(max(1, args.runs)):
-            for mode in MODES:
-                options = RunOptions(
-                    out_dir=Path(tmp) / f"{mode}-{i}",
-                    quiet=True,
-                    process_per_node=mode != "composed",
-                    write_rrd=False,
-                )
-                summary = Run(spec, options).execute()
-                if summary["status"] != "ok":
-                    sys.stderr.write(f"siad-sim bench graph: {mode} run failed: {summary['fault']}\n")
-                    return 1
-                runs[mode].append(summary)
+    session = GraphSession()
+    try:
+        with tempfile.TemporaryDirectory(prefix="siad-bench-") as tmp:
+            for i in range(-1, max(1, args.runs)):
+                for mode in MODES if i >= 0 else MODES[-1:]:  # i = -1: the warm-up run of the graph
+                    options = RunOptions(
+                        out_dir=Path(tmp) / f"{MODES.index(mode)}-{i}",
+                        quiet=True,
+                        process_per_node=mode == "process-per-node",
+                        write_rrd=False,
+                        session=session if mode == "composed, reset graph" else None,
+                    )
+                    summary = Run(spec, options).execute()
+                    if summary["status"] != "ok":
+                        sys.stderr.write(f"siad-sim bench graph: {mode} run failed: {summary['fault']}\n")
+                        return 1
+                    if i >= 0:
+                        runs[mode].append(summary)
+    finally:
+        session.close()
     load_after = os.getloadavg()
     results: dict = {
         "runs_per_mode": max(1, args.runs),
@@ -99,7 +109,7 @@ def bench_graph(args) -> int:
     )
     for mode, r in results["modes"].items():
         print(
-            f"  {mode:17} real-time factor {r['real_time_factor_median']:5.1f} "
+            f"  {mode:21} real-time factor {r['real_time_factor_median']:5.1f} "
             f"(min {r['real_time_factor_min']:.1f}, max {r['real_time_factor_max']:.1f}; goal "
             f"{r['goal_real_time_factor']:g})  {r['sim_time_s']:.1f} s of flight, {r['steps']} steps, "
             f"{r['processes']} processes, {r['messages_per_step']:.1f} messages/step"

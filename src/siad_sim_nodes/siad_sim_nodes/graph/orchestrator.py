@@ -294,7 +294,7 @@ class Supervisor:
             depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
         )
         self.node.create_subscription(RecorderStatus, topics.RECORDER_STATUS, self._status, status_qos)
-        # Sim time's progress comes from the recorder's status (every 0.2 s), not from a /clock
+        # Sim time's progress comes from the recorder's status (every 0.1 s), not from a /clock
         # subscription: one reader fewer on the busiest topic, and no wake-up of this process
         # at every step.
         self.last_clock: float | None = None  # monotonic time /clock's recorded count last grew
@@ -857,6 +857,7 @@ class Run:
         session.write_control(sequence, str(params_file), str(bag_dir))
         self.signal([self.child("recorder")], signal.SIGHUP)
         self._recorder_at(str(bag_dir), "start the run's bag")
+        self.marks["recorder_switched"] = time.monotonic()
         if self.fsw_socket is not None:
             self.fsw_socket.received.clear()
         self.signal(

@@ -347,6 +347,9 @@ PHASE_STATS = "SIGUSR1"
 """The orchestrator's shutdown phase 1: write the stats (published counts), keep serving."""
 PHASE_EXIT = "SIGUSR2"
 """The orchestrator's phase 2: exit now (the recorder holds every published message)."""
+SIGNAL_LATENCY_S = 0.05
+"""Longest wall time the executor's C++ loop runs before Python's signal handlers get a turn:
+how late a node process can answer the orchestrator's signals (a graph's reset waits for it)."""
 RESET = "SIGHUP"
 """The orchestrator's reset between the runs of one graph: build the nodes anew for the run
 that the control file (CONTROL_ENV) names."""
@@ -467,7 +470,7 @@ def run_nodes(node_factories, args=None) -> int:
             if done.done():
                 executor.spin_once(timeout_sec=0.05)
             else:
-                executor.spin_until_future_complete(done, timeout_sec=0.2)
+                executor.spin_until_future_complete(done, timeout_sec=SIGNAL_LATENCY_S)
             if done.done() and not stats_written:  # the clock finished: report at once
                 write_all_stats()
                 stats_written = True

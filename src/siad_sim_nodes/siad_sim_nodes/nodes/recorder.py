@@ -23,10 +23,10 @@ installed interface packages (see recording.definitions); they equal what publis
 `topic_type_hash`, and a mismatch is logged as a warning.
 
 Flush bound: a message received at wall time t is in the file, inside a complete, CRC-checked
-zstd chunk handed to the operating system, by t + flush_interval_s + STATUS_PERIOD_S (0.2 s) at
+zstd chunk handed to the operating system, by t + flush_interval_s + STATUS_PERIOD_S (0.1 s) at
 the latest: a flush happens in the first message callback, or failing that the first status
 tick, after flush_interval_s since the previous flush. So a recorder killed by SIGKILL loses at
-most the messages of the last flush_interval_s + 0.2 s (1.2 s by default), and
+most the messages of the last flush_interval_s + 0.1 s (1.1 s by default), and
 `siad-sim bag repair` recovers everything before. No fsync: SIGKILL does not lose the page
 cache, a power cut can. A chunk also closes when it reaches 1 MiB uncompressed.
 
@@ -80,7 +80,7 @@ from ..recording.metadata import qos_dict
 from ..recording.writer import BagWriter
 from .lockstep import qos_for
 
-STATUS_PERIOD_S = 0.2
+STATUS_PERIOD_S = 0.1
 """Wall seconds between RecorderStatus messages."""
 DRAIN_QUIET_S = 0.2
 """After a stop signal: finish once no message arrived for this long (wall s)."""
@@ -347,7 +347,7 @@ def main(args=None) -> int:
         executor = EventsExecutor()
         executor.add_node(node)
         while not stop.is_set() and node.failure is None:
-            executor.spin_once(timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.05)  # also how late a signal is seen
             if switches:
                 switches.clear()
                 try:

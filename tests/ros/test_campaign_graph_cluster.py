@@ -1,0 +1,56 @@
+"""`siad-sim campaign --graph` on a dask.distributed cluster of local worker processes, and the
+one-graph-per-job local campaign it is compared with (issue 11).
+
+The cluster is a LocalCluster with one worker process (processes=True, over a real tcp://
+scheduler address). Its task thread hands each graph run to a fresh Python process
+(campaign/isolated.py), so every run there is a fresh graph; the local campaign flies all its
+runs on one graph, reset between runs. Both must write the same runs.csv byte for byte, which
+also checks that a reset graph judges runs exactly as fresh graphs do.
+"""
+
+from __future__ import annotations
+
+import pytest
+from helpers import ROOT, run_cli
+
+SCENARIO = ROOT / "scenarios" / "nominal_iso_noise.yaml"
+RUNS = 2
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, protocol="tcp", dashboard_address=None
+    ) as local:
+        yield local
+
+
+def campaign(out, *extra):
+    return run_cli(
+        "campaign",
+        SCENARIO,
+        "--graph",
+        "--runs",
+        RUNS,
+        "--out",
+        out,
+        "--no-progress",
+        "--require-pass-rate",
+        "0",
+        *extra,
+        timeout=600,
+    )
+
+
+def test_a_graph_campaign_on_a_local_process_cluster_equals_the_one_graph_campaign(tmp_path, cluster):
+    address = cluster.scheduler_address
+    on_cluster = campaign(tmp_path / "dask", "--scheduler", address)
+    assert on_cluster.returncode == 0, on_cluster.stderr
+    assert f"{RUNS} run(s) computed, 0 resumed [ros-graph engine, {address}, 1 worker(s)" in on_cluster.stderr
+    local = campaign(tmp_path / "local")
+    assert local.returncode == 0, local.stderr
+    assert "[ros-graph engine, in-process, 1 worker(s)" in local.stderr
+    assert (tmp_path / "dask" / "runs.csv").read_bytes() == (tmp_path / "local" / "runs.csv").read_bytes()
