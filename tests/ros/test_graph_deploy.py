@@ -4,8 +4,6 @@ in-process one."""
 
 from __future__ import annotations
 
-import csv
-
 import pytest
 from helpers import ROOT, run_cli
 from test_graph import SCENARIOS, graph_run
@@ -38,20 +36,18 @@ def test_policies_in_the_graph(tmp_path):
 
 @pytest.mark.slow
 def test_graph_campaign_matches_in_process(tmp_path):
-    """A 5-run --graph campaign matches the default engine run for run: same pass/fail and
-    parachute Mach within 0.02 (measured: identical rows)."""
+    """A 4-run --graph campaign on two jobs (two graphs in their own ROS domains, each flying
+    its runs on one graph reset between runs) writes the runs.csv of the in-process engine,
+    byte for byte: the same seeds give the same commands, states, faults and figures of merit
+    (issue 11). Faults count up to the run's end, where the in-process engine stops
+    (graph.runner.faults_by_end)."""
     scenario = ROOT / "scenarios" / "nominal_iso_noise.yaml"
-    rows = {}
-    for engine, extra in (("graph", ["--graph"]), ("inprocess", [])):
+    for engine, extra in (("graph", ["--graph", "--jobs", 2]), ("inprocess", [])):
         out = tmp_path / engine
         result = run_cli(
-            "campaign", scenario, "--runs", 5, "--out", out, "--no-progress", *extra, timeout=900
+            "campaign", scenario, "--runs", 4, "--out", out, "--no-progress", *extra, timeout=900
         )
         assert result.returncode == 0, result.stderr
-        with open(out / "runs.csv") as handle:
-            rows[engine] = list(csv.DictReader(handle))
-    assert len(rows["graph"]) == len(rows["inprocess"]) == 5
-    for g, p in zip(rows["graph"], rows["inprocess"]):
-        assert g["passed"] == p["passed"]
-        if p["chute_true_mach"]:
-            assert abs(float(g["chute_true_mach"]) - float(p["chute_true_mach"])) < 0.02
+    graph, inprocess = ((tmp_path / e / "runs.csv").read_text() for e in ("graph", "inprocess"))
+    assert len(graph.splitlines()) == 5
+    assert graph == inprocess

@@ -90,6 +90,33 @@ def fsw_records(bag_dir: Path) -> tuple[list, list, list]:
     return commands, history, faults
 
 
+def fault_first_steps(bag_dir: Path) -> dict:
+    """{fault text (cut to fsw.protocol.MAX_REASON): the first step whose /deploy/status reports it}."""
+    from rclpy.serialization import deserialize_message
+    from siad_msgs.msg import DeployLogicStatus
+
+    from ..fsw.protocol import MAX_REASON
+    from ..recording import open_bag
+
+    first: dict = {}
+    for message in open_bag(bag_dir).messages([topics.DEPLOY_STATUS]):
+        status = deserialize_message(bytes(message.data), DeployLogicStatus)
+        if status.fault:
+            key = status.fault[:MAX_REASON]
+            first[key] = min(first.get(key, status.step), status.step)
+    return first
+
+
+def faults_by_end(faults: list, first_steps: dict, end_step: int) -> list:
+    """The faults the flight software had reported by END_STEP: the graph flies on for a moment
+    after the parachute command (the recording's margin), the in-process engine stops there, and
+    both judge the run by what happened up to its end. A fault the status stream never showed
+    (a plug-in's own faults()) is kept."""
+    from ..fsw.protocol import MAX_REASON
+
+    return [f for f in faults if first_steps.get(f[:MAX_REASON], end_step) <= end_step]
+
+
 def history_of(truth: dict, end_step: int, dt: float) -> dict:
     """RunObservation.history (campaign.engine.HISTORY_KEYS) from truth_by_step, steps 0..end_step."""
     steps = np.array(sorted(k for k in truth if k <= end_step), dtype=np.int64)
@@ -180,10 +207,11 @@ def run_campaign_case(
             for r in summary["model_ranges"] or []
             if r["exceeded"] and r["first_time_s"] <= end_time + 1e-12
         ]
+        faults = faults_by_end(stats["faults"], fault_first_steps(out / "bag"), end_step)
         observation = observation_from_records(
             stats["commands"],
             stats["history"],
-            stats["faults"],
+            faults,
             lambda step: truth[step],
             end_reason,
             end_step,
