@@ -25,18 +25,16 @@ import numpy as np
 
 from ..campaign.engine import RunObservation, observation_from_records
 from ..interface import layouts, topics
+from .summary import as_bag
 
 _TRAJECTORY = layouts.TRAJECTORY_STATE.reader("step", "mach")
 _PITCH = layouts.PITCH_STATE.reader("step", "alpha", "alpha_envelope")
 
 
-def truth_by_step(bag_dir: Path):
-    """{step: (true Mach, alpha rad, alpha envelope rad)} from a recording."""
-    from ..recording import open_bag
-
-    bag = open_bag(bag_dir)
+def truth_by_step(bag):
+    """{step: (true Mach, alpha rad, alpha envelope rad)} from a recording (a path or an open bag)."""
     mach, pitch = {}, {}
-    for message, values in bag.fields({topics.TRAJECTORY: _TRAJECTORY, topics.PITCH: _PITCH}):
+    for message, values in as_bag(bag).fields({topics.TRAJECTORY: _TRAJECTORY, topics.PITCH: _PITCH}):
         if message.topic == topics.TRAJECTORY:
             step, value = values
             mach[step] = value
@@ -46,7 +44,7 @@ def truth_by_step(bag_dir: Path):
     return {k: (mach[k], *pitch[k]) for k in mach if k in pitch}
 
 
-def fsw_records(bag_dir: Path) -> tuple[list, list, list]:
+def fsw_records(bag) -> tuple[list, list, list]:
     """(commands, state history, faults) of the flight software from a recording, for a team's
     external node (which writes no stats file): every /deploy/command as Command.as_dict()
     keys, the states of /deploy/status where they change (names from DeployLogicStatus.STATE_*,
@@ -55,12 +53,11 @@ def fsw_records(bag_dir: Path) -> tuple[list, list, list]:
     from siad_msgs.msg import DeployCommand, DeployLogicStatus
 
     from ..fsw.ros import STATE_CODES
-    from ..recording import open_bag
 
     names = {code: name for name, code in STATE_CODES.items()}
     commands, history, faults = [], [], []
     statuses = []
-    for message in open_bag(bag_dir).messages([topics.DEPLOY_COMMAND, topics.DEPLOY_STATUS]):
+    for message in as_bag(bag).messages([topics.DEPLOY_COMMAND, topics.DEPLOY_STATUS]):
         if message.topic == topics.DEPLOY_COMMAND:
             c = deserialize_message(bytes(message.data), DeployCommand)
             commands.append(
@@ -90,16 +87,15 @@ def fsw_records(bag_dir: Path) -> tuple[list, list, list]:
     return commands, history, faults
 
 
-def fault_first_steps(bag_dir: Path) -> dict:
+def fault_first_steps(bag) -> dict:
     """{fault text (cut to fsw.protocol.MAX_REASON): the first step whose /deploy/status reports it}."""
     from rclpy.serialization import deserialize_message
     from siad_msgs.msg import DeployLogicStatus
 
     from ..fsw.protocol import MAX_REASON
-    from ..recording import open_bag
 
     first: dict = {}
-    for message in open_bag(bag_dir).messages([topics.DEPLOY_STATUS]):
+    for message in as_bag(bag).messages([topics.DEPLOY_STATUS]):
         status = deserialize_message(bytes(message.data), DeployLogicStatus)
         if status.fault:
             key = status.fault[:MAX_REASON]
@@ -181,12 +177,13 @@ def run_campaign_case(
         out = Path(summary["bag"]).parent
         if summary["status"] != "ok":
             return RunObservation(end_reason=f"error: {summary['fault']}", engine="ros-graph")
+        bag = as_bag(out / "bag")
         if spec.fsw.kind == "external":
-            commands, history, faults = fsw_records(out / "bag")
+            commands, history, faults = fsw_records(bag)
             stats = {"commands": commands, "history": history, "faults": faults}
         else:
             stats = json.loads((out / "stats" / "deploy_logic.json").read_text())
-        truth = truth_by_step(out / "bag")
+        truth = truth_by_step(bag)
         chute = [c for c in stats["commands"] if c["command"] == "PARACHUTE_DEPLOY"]
         end = next(e for e in summary["events"] if e["event"] == "RUN_END")
         if chute:
@@ -207,7 +204,7 @@ def run_campaign_case(
             for r in summary["model_ranges"] or []
             if r["exceeded"] and r["first_time_s"] <= end_time + 1e-12
         ]
-        faults = faults_by_end(stats["faults"], fault_first_steps(out / "bag"), end_step)
+        faults = faults_by_end(stats["faults"], fault_first_steps(bag), end_step)
         observation = observation_from_records(
             stats["commands"],
             stats["history"],

@@ -24,12 +24,18 @@ COMMAND_NAMES = {1: "SIAD_DEPLOY", 2: "PARACHUTE_DEPLOY"}
 _PITCH = layouts.PITCH_STATE.reader("stamp.sec", "stamp.nanosec", "alpha")
 
 
-def pitch_history(bag_dir: Path):
-    """(time s, alpha rad) arrays of /attitude/pitch from a recording (CDR layouts.PITCH_STATE)."""
+def as_bag(bag):
+    """BAG if it is an open recording, else the recording at that path (recording.open_bag)."""
     from ..recording import open_bag
 
+    return open_bag(bag) if isinstance(bag, (str, Path)) else bag
+
+
+def pitch_history(bag):
+    """(time s, alpha rad) arrays of /attitude/pitch from a recording (a path or an open bag;
+    CDR layouts.PITCH_STATE)."""
     times, alphas = [], []
-    for _message, (sec, nsec, alpha) in open_bag(bag_dir).fields({topics.PITCH: _PITCH}):
+    for _message, (sec, nsec, alpha) in as_bag(bag).fields({topics.PITCH: _PITCH}):
         times.append(sec + nsec * 1e-9)
         alphas.append(alpha)
     order = np.argsort(times, kind="stable")
@@ -60,7 +66,7 @@ def build_summary(
 
         bag = open_bag(bag_dir)
         recorded = {t: info.message_count for t, info in bag.topics.items()}
-        alpha_t, alpha_v = pitch_history(bag_dir)
+        alpha_t, alpha_v = pitch_history(bag)
     except Exception as exc:  # a faulted run may leave an unfinished bag; report, don't fail
         recording_error = f"{type(exc).__name__}: {exc}"
 
