@@ -155,3 +155,37 @@ def test_run_campaign_takes_a_client(cluster):
         remote = run_campaign(scenario, RUNS, client=client)
         assert remote.where == cluster.scheduler_address and client.status == "running"
     assert remote.rows == run_campaign(scenario, RUNS).rows
+
+
+def test_a_persistent_main_thread_serves_every_call_of_a_thread_from_one_process():
+    """MainThread(persistent=True), as `campaign --graph --scheduler` uses it: the calls of one
+    worker thread go to one helper process (which is what lets it keep a graph between runs),
+    give what the runner gives in this process, and a helper that died is replaced."""
+    import os
+    import signal
+
+    from siad_sim_nodes.campaign import isolated
+
+    specs = load_scenario(SCENARIO).runs(3)
+    runner = MainThread(functools.partial(simulate, history=False), persistent=True)
+    got: dict = {"pids": [], "observations": []}
+
+    def off_main():
+        key = (os.getpid(), threading.get_ident())
+        for i, spec in enumerate(specs):
+            got["observations"].append(runner(spec))
+            process = isolated._SERVERS[key][0]
+            got["pids"].append(process.pid)
+            if i == 1:  # the helper dies between calls
+                process.send_signal(signal.SIGKILL)
+                process.wait()
+
+    thread = threading.Thread(target=off_main)
+    thread.start()
+    thread.join()
+    helper = isolated._SERVERS[(os.getpid(), thread.ident)][0]
+    isolated.close_servers()
+    assert helper.poll() == 0  # it ended on the closed pipe
+    assert [o.commands for o in got["observations"]] == [simulate(s).commands for s in specs]
+    first, second, third = got["pids"]
+    assert first == second != third

@@ -1,11 +1,11 @@
-"""`siad-sim campaign --graph` on a dask.distributed cluster of local worker processes, and the
-one-graph-per-job local campaign it is compared with (issue 11).
+"""`siad-sim campaign --graph` on a dask.distributed cluster of local worker processes, compared
+with a local campaign that starts a fresh graph for every run (issue 11).
 
 The cluster is a LocalCluster with one worker process (processes=True, over a real tcp://
-scheduler address). Its task thread hands each graph run to a fresh Python process
-(campaign/isolated.py), so every run there is a fresh graph; the local campaign flies all its
-runs on one graph, reset between runs. Both must write the same runs.csv byte for byte, which
-also checks that a reset graph judges runs exactly as fresh graphs do.
+scheduler address). Its task thread hands the graph runs to one persistent helper process
+(campaign/isolated.py, MainThread(persistent=True)), which flies them all on one graph, reset
+between runs; the local campaign runs with --no-graph-reuse. Both must write the same runs.csv
+byte for byte.
 """
 
 from __future__ import annotations
@@ -45,12 +45,12 @@ def campaign(out, *extra):
     )
 
 
-def test_a_graph_campaign_on_a_local_process_cluster_equals_the_one_graph_campaign(tmp_path, cluster):
+def test_a_graph_campaign_on_a_local_process_cluster_equals_fresh_graphs(tmp_path, cluster):
     address = cluster.scheduler_address
     on_cluster = campaign(tmp_path / "dask", "--scheduler", address)
     assert on_cluster.returncode == 0, on_cluster.stderr
     assert f"{RUNS} run(s) computed, 0 resumed [ros-graph engine, {address}, 1 worker(s)" in on_cluster.stderr
-    local = campaign(tmp_path / "local")
+    local = campaign(tmp_path / "local", "--no-graph-reuse")
     assert local.returncode == 0, local.stderr
     assert "[ros-graph engine, in-process, 1 worker(s)" in local.stderr
     assert (tmp_path / "dask" / "runs.csv").read_bytes() == (tmp_path / "local" / "runs.csv").read_bytes()

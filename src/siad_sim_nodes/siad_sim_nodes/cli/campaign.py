@@ -23,7 +23,8 @@ starts once per job, not once per run: between runs every node, a team's externa
 software included (docs/fsw_interface.md, "Many runs in one graph"), is reset to the next run's
 spec, and each run still gets its own bag (graph/orchestrator.py, GraphSession). After a faulted
 run the job starts a fresh graph. --no-graph-reuse starts a fresh graph for every run (for a
-team's node that cannot reset). On a --scheduler cluster each graph run is a fresh graph.
+team's node that cannot reset). On a --scheduler cluster, each worker thread keeps one helper
+process with its graph (campaign/isolated.py, MainThread(persistent=True)).
 
 --rerun OUT.rrd: also a Rerun recording of the campaign (every run's alpha against Mach, failed
 runs apart, the pass/fail histograms; visualization/campaign_view.py). The in-process engine
@@ -132,7 +133,7 @@ def cmd_campaign(args) -> int:
     if args.graph:
         from ..graph.runner import run_campaign_case
 
-        reuse = not args.no_graph_reuse and args.scheduler is None
+        reuse = not args.no_graph_reuse
         runner, engine = (
             functools.partial(run_campaign_case, settings=settings, reuse_graph=reuse),
             "ros-graph",
@@ -140,7 +141,7 @@ def cmd_campaign(args) -> int:
         if args.scheduler is not None:  # a dask worker's task thread may not install signal handlers
             from ..campaign.isolated import MainThread
 
-            runner = MainThread(runner, ros=True)
+            runner = MainThread(runner, ros=True, persistent=reuse)  # one graph per worker thread
     else:
         runner, engine = (
             functools.partial(simulate, settings=settings, history=bool(args.rerun)),
