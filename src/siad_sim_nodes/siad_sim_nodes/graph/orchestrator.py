@@ -453,21 +453,9 @@ class GraphSession:
         if parked is None:
             return
         children = parked["children"]
-        order = [
-            [c for c in children if c.name not in ("recorder", "rerun_bridge")],
-            [c for c in children if c.name in ("recorder", "rerun_bridge")],
-        ]
-        for group in order:
-            for c in group:
-                if c.process.poll() is None:
-                    c.process.send_signal(signal.SIGINT if c.name in ("fsw", "recorder") else signal.SIGUSR2)
-            deadline = time.monotonic() + 5.0
-            for c in group:
-                try:
-                    c.process.wait(timeout=max(0.05, deadline - time.monotonic()))
-                except subprocess.TimeoutExpired:
-                    c.process.kill()
-                    c.process.wait()
+        recording = [c for c in children if c.name in ("recorder", "rerun_bridge")]
+        Run.stop([c for c in children if c not in recording], {"fsw": signal.SIGINT}, signal.SIGUSR2)
+        Run.stop(recording, {}, signal.SIGINT)
         parked["supervisor"].close()
         parked["lock"].release()
 
@@ -632,9 +620,10 @@ class Run:
             if c.process.poll() is None:
                 c.process.send_signal((by_name or {}).get(c.name, signum))
 
-    def stop(self, children, by_name, signum, grace=5.0):
+    @staticmethod
+    def stop(children, by_name, signum, grace=5.0):
         """Signal CHILDREN (BY_NAME: a child's own signal), wait up to GRACE s, then kill."""
-        self.signal(children, signum, by_name)
+        Run.signal(children, signum, by_name)
         deadline = time.monotonic() + grace
         for c in children:
             try:
