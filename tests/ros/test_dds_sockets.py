@@ -85,7 +85,8 @@ def test_every_udp_socket_of_a_run_is_on_loopback_or_multicast(tmp_path):
         found = read()
     finally:
         run.wait(timeout=120)
-    assert run.returncode == 0, run.stderr.read()
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() else {}
+    assert run.returncode == 0, (summary.get("fault"), summary.get("messages"), summary.get("recorded"))
     # every process of the run is a DDS participant and has UDP sockets (none escaped the check)
     assert all(found[name] for name in pids), found
     outside = {name: sorted({a for a in addresses if not allowed(a)}) for name, addresses in found.items()}

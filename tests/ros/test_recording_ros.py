@@ -232,8 +232,7 @@ def test_recorder_counts_equal_what_the_publishers_sent(tmp_path, watcher, stop)
         assert metadata["type_description_hash"] == hashes[name]  # as the publisher reports it
         (offered,) = metadata["offered_qos_profiles"]  # one publisher per topic
         assert offered["reliability"] == "reliable"
-        latched = name in topics.LATCHED_TOPICS or name == topics.STEP_ACK
-        assert offered["durability"] == ("transient_local" if latched else "volatile")
+        assert offered["durability"] == "transient_local"  # every publisher's (nodes.lockstep.qos_for)
 
     with open(folder / "bag_0.mcap", "rb") as stream:
         reader = make_reader(stream)
