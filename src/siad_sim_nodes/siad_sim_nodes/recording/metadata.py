@@ -14,6 +14,7 @@ agree with the MCAP files is checked by the reader (`reader.open_bag`), which ho
 
 from __future__ import annotations
 
+import copy
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -91,10 +92,26 @@ def qos_text(profiles: list[dict]) -> str:
     return yaml.safe_dump(profiles, default_flow_style=False, sort_keys=False).strip() if profiles else ""
 
 
+_QOS_TEXTS: dict[str, object] = {}  # QoS YAML text: its parsed value (texts that were accepted)
+
+
+def _parsed_qos_text(text: str, where: str):
+    if text not in _QOS_TEXTS:
+        value = load_yaml_text(text, where, max_bytes=1 << 16)  # a refused text raises: not kept
+        if len(_QOS_TEXTS) >= 64:
+            _QOS_TEXTS.clear()
+        _QOS_TEXTS[text] = value
+    return _QOS_TEXTS[text]
+
+
 def qos_profiles(value, where: str) -> list[dict]:
-    """Offered QoS profiles from a list or its YAML text (MCAP channels, metadata before v9)."""
+    """Offered QoS profiles from a list or its YAML text (MCAP channels, metadata before v9).
+
+    A text is parsed once per process (the same few QoS texts recur on every channel of every
+    bag; the checking YAML loader is pure Python): parsed copies come from a cache keyed by the
+    text; a refused text is never cached, so its error always names where it is."""
     if isinstance(value, str):
-        value = load_yaml_text(value, where, max_bytes=1 << 16) if value.strip() else []
+        value = copy.deepcopy(_parsed_qos_text(value, where)) if value.strip() else []
     if value is None:
         return []
     if not isinstance(value, list) or not all(isinstance(p, dict) for p in value):
@@ -203,11 +220,30 @@ def _string(value, path: Path, key: str) -> str:
     return value
 
 
+_METADATA_FILES: dict[tuple, object] = {}  # (path, mtime ns, size, inode): parsed YAML
+
+
+def _parsed_metadata_file(path: Path):
+    """The parsed YAML of a metadata.yaml, parsed once per file version (a graph campaign opens
+    each run's bag twice; the checking loader is pure Python). A copy, so callers may change it."""
+    try:
+        st = path.stat()
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size, st.st_ino)
+    except OSError:
+        return load_yaml_file(path, "bag metadata")  # it names what is wrong with the path
+    if key not in _METADATA_FILES:
+        value = load_yaml_file(path, "bag metadata")
+        if len(_METADATA_FILES) >= 16:
+            _METADATA_FILES.clear()
+        _METADATA_FILES[key] = value
+    return copy.deepcopy(_METADATA_FILES[key])
+
+
 def load_metadata(folder: Path) -> BagMetadata:
     """Read and check FOLDER/metadata.yaml (see the module docstring); BagError if refused."""
     path = folder / METADATA_FILE
     try:
-        loaded = load_yaml_file(path, "bag metadata")
+        loaded = _parsed_metadata_file(path)
     except ConfigurationError as exc:
         raise BagError(f"{exc} ({REBUILD_HINT})") from None
     info = loaded.get("rosbag2_bagfile_information") if isinstance(loaded, dict) else None
