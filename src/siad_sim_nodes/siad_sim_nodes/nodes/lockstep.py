@@ -354,8 +354,10 @@ RESET = "SIGHUP"
 """The orchestrator's reset between the runs of one graph: build the nodes anew for the run
 that the control file (CONTROL_ENV) names."""
 CONTROL_ENV = "SIAD_SIM_CONTROL"
-"""Environment variable: the JSON control file of a graph that flies several runs,
-{"sequence": runs flown before this one, "params_file": the next run's ros__parameters YAML}."""
+"""Environment variable: the JSON control file of a graph that flies several runs, written by
+graph.orchestrator.GraphSession: {"sequence": runs the graph flew before this one,
+"params_file": the next run's ros__parameters YAML ('' : destroy the nodes, the graph parks),
+"output_dir": the recorder's next bag ('' : record nothing; nodes/recorder.py)}."""
 
 
 def read_control() -> dict:
