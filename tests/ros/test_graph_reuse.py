@@ -91,7 +91,8 @@ def test_a_team_node_resets_through_the_contract_and_flies_like_the_plugin(tmp_p
 def test_a_node_that_does_not_reset_is_named_and_the_next_run_gets_a_fresh_graph(tmp_path, session):
     """The node written from the interface document alone (tests/fixtures/fsw/blind_node.py)
     predates resets: it never answers RunReset. Its second run on a parked graph is a fault
-    naming it and what it owes; the graph is stopped, and a third run starts a fresh one."""
+    naming it and what it owes; the graph is stopped, and the session flies that layout on
+    fresh graphs from then on (one lost run, not every second one)."""
     blind = {"command": [sys.executable, str(FIXTURES / "blind_node.py")], "cwd": str(ROOT)}
     scenario = load_scenario(TEAM, [("deploy_logic.external", blind)])
     specs = scenario.runs(3)
@@ -105,5 +106,5 @@ def test_a_node_that_does_not_reset_is_named_and_the_next_run_gets_a_fresh_graph
     assert not second["graph"]["parked"] and session.parked is None
     third = fly(specs[2], tmp_path / "third", session, settings=settings)
     assert third["status"] == "ok", third["fault"]
-    assert third["graph"] == {"sequence": 0, "fresh": True, "parked": True}
-    assert session.graphs_started == 2
+    assert third["graph"] == {"sequence": 0, "fresh": True, "parked": False, "park_problem": None}
+    assert session.graphs_started == 2 and len(session.no_reuse) == 1

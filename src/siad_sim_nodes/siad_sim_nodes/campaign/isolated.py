@@ -67,7 +67,12 @@ class MainThread:
 
         key = (os.getpid(), threading.get_ident())
         server = _SERVERS.get(key)
-        if server is None or server[0].poll() is not None:
+        if server is not None and server[0].poll() is not None:  # it died between calls
+            _SERVERS.pop(key)
+            server[1].close()
+            server[2].close()
+            server = None
+        if server is None:
             ours, theirs = socket.socketpair()
             log = tempfile.TemporaryFile()  # a file, not a pipe: a long-lived helper never blocks on it
             process = subprocess.Popen(
@@ -87,8 +92,10 @@ class MainThread:
         except (EOFError, OSError):
             _SERVERS.pop(key, None)
             process.wait()
+            connection.close()
             log.seek(0)
             tail = log.read().decode(errors="replace").strip()
+            log.close()
             last = tail.splitlines()[-1:] or ["no output"]
             raise SiadSimError(
                 f"run {spec.index}: its process exited with status {process.returncode} ({last[0]})"
@@ -157,9 +164,13 @@ def serve(fd: int) -> int:
     while True:
         try:
             runner, spec = connection.recv()
-        except EOFError:  # the worker is gone
+        except (EOFError, OSError):  # the worker is gone
             return 0
-        connection.send(_run(runner, spec))
+        outcome = _run(runner, spec)
+        try:
+            connection.send(outcome)
+        except OSError:  # the worker went away during the run
+            return 0
 
 
 def main(argv: list[str]) -> int:

@@ -40,6 +40,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from siad_msgs.msg import AirData, DeployCommand, DeployLogicStatus, RunReset, StepAck
 
+from ..errors import FlightSoftwareError
 from ..interface import topics
 from ..interface.contract import READY_STEP
 from .host import PluginHost
@@ -162,9 +163,13 @@ class LockstepFlightSoftware:
             return  # the run being flown (a fresh graph announces sequence 0)
         self.sequence = msg.sequence
         self.old_readers |= self.run_readers
-        self.host.reset()
-        self._forget_run()
         self._ready_timer.cancel()
+        try:
+            self.host.reset()
+        except FlightSoftwareError as exc:  # no READY: siad-sim names this node as not reset
+            self.node.get_logger().error(f"cannot reset for run sequence {msg.sequence}: {exc}")
+            return
+        self._forget_run()
         self._ready_timer = self.node.create_timer(0.05, self._announce_ready)
 
     def on_air_data(self, msg: AirData) -> None:

@@ -19,7 +19,7 @@ There is no `ros2 launch` here, so this module does its job:
 - Many runs, one graph (RunOptions.session, used by `campaign --graph`). A run that ends
   without a fault parks the graph instead of stopping it: once the recorder holds every
   message, it finishes the run's bag and records nothing until the next run. The next run
-  with the same GraphSession resets the parked graph (GraphSession.reset): the recorder
+  with the same GraphSession resets the parked graph (Run.reset): the recorder
   switches to the new bag, every node process builds its nodes anew from the new run's
   params file (SIGHUP; nodes.lockstep.run_nodes), and the supervisor publishes RunReset on
   /siad/run, which a team's external flight software answers with READY (next_step =
@@ -429,6 +429,7 @@ class GraphSession:
         self.sequence = 0  # runs the parked graph flew
         self.graphs_started = 0
         self.resets = 0
+        self.no_reuse: list = []  # layout keys whose flight software did not reset: fresh graphs
 
     def write_control(self, sequence: int, params_file: str = "", output_dir: str = "") -> None:
         write_atomic(
@@ -437,12 +438,17 @@ class GraphSession:
         )
 
     def take(self, key) -> dict | None:
-        """The parked graph if it can fly a run with this layout KEY, else None (a parked graph
-        of another layout is stopped)."""
-        if self.parked is not None and self.parked["key"] != key:
+        """The parked graph if it can fly a run with this layout KEY, else None: a parked graph
+        of another layout, or with a process that died while it was parked, is stopped."""
+        if self.parked is not None and (
+            self.parked["key"] != key or any(c.process.poll() is not None for c in self.parked["children"])
+        ):
             self.close_graph()
         parked, self.parked = self.parked, None
         return parked
+
+    def reusable(self, key) -> bool:
+        return key not in self.no_reuse
 
     def park(self, graph: dict, sequence: int) -> None:
         self.parked, self.sequence = graph, sequence
@@ -480,6 +486,7 @@ class Run:
         self.start_deadline = time.monotonic() + options.setting("run.start_timeout_s")
         self.session = options.session
         self.graph = {"sequence": 0, "fresh": True}  # the graph's runs before this one
+        self.park_problem: str | None = None  # why the graph could not be kept after the run
         self.logs_dir = (self.session.dir if self.session else self.out) / "logs"
 
     def reuse_key(self) -> tuple:
@@ -754,7 +761,7 @@ class Run:
                 fault = str(exc)
             except FlightSoftwareError as exc:
                 fault = str(exc)
-            if fault is None and session is not None:
+            if fault is None and session is not None and session.reusable(self.reuse_key()):
                 published = self.park(stats_dir, bag_dir, sequence)
                 parked_now = published is not None
             if not parked_now:
@@ -784,9 +791,14 @@ class Run:
         step0 = read_json(stats_dir / "clock.json").get("step0_monotonic")
         if step0 is not None:  # CLOCK_MONOTONIC, the same clock in every process
             self.marks["step0"] = step0
+        if session is not None and fault is not None and sequence > 0 and " did not reset: " in fault:
+            session.no_reuse.append(self.reuse_key())  # one lost run, not every second one
         summary = self.summarize(
             stats_dir, bag_dir, published, fault, time.monotonic() - started, lock.domain
         )
+        if parked_now and summary["status"] != "ok":  # e.g. an incomplete recording: start afresh
+            session.close_graph()
+            summary["graph"]["parked"] = False
         write_summary(self.out, summary)
         return summary
 
@@ -857,23 +869,31 @@ class Run:
             self.supervisor.open_start_gate(sequence)
 
     def park(self, stats_dir: Path, bag_dir: Path, sequence: int) -> dict | None:
-        """End a run without stopping the graph: every node's stats, the recorder holding every
-        published message, the bag finished. The published counts, or None if the recorder
-        fell short (the graph is then shut down as usual, which reports it)."""
+        """End a run without stopping the graph; the published counts, or None if the graph
+        cannot be parked (self.park_problem says why; the graph is then shut down as usual,
+        which reports what was lost).
+
+        1. The nodes are destroyed, each writing its final stats first, and none is left in the
+           supervisor's view of the ROS graph: nothing is published after the counts of step 2,
+           and a publisher of the next run cannot count a subscription of this one as matched.
+        2. The recorder holds every message the stats and the team's node count.
+        3. The recorder finishes the bag."""
         sim = [c for c in self.children if c.name not in ("recorder", "rerun_bridge", "fsw")]
-        self.signal(sim, signal.SIGUSR1)  # write the stats; the clock's process already did
-        published = self.all_published(self.wait_for_stats(stats_dir, sim, 3.0))
-        if self.interrupted or not self.wait_for_recorder(published, timeout=20.0):
-            return None
-        self.session.write_control(sequence)
-        self.signal([self.child("recorder")], signal.SIGHUP)
         try:
-            self._recorder_at("", "finish the run's bag")
-            # No node until the next run, and none that discovery still remembers: a publisher
-            # of the next run must not count a subscription of this one as matched.
+            self.session.write_control(sequence)  # no params file: destroy the nodes
             self.signal(sim, signal.SIGHUP)
             self._wait_until_gone(sim)
-        except _StartFault:
+            published = self.all_published(self.wait_for_stats(stats_dir, sim, 3.0))
+            if self.interrupted or not self.wait_for_recorder(published, timeout=20.0):
+                self.park_problem = "the recorder did not get every message in time"
+                return None
+            self.signal([self.child("recorder")], signal.SIGHUP)
+            self._recorder_at("", "finish the run's bag")
+        except _StartFault as exc:
+            self.park_problem = str(exc)
+            return None
+        except Exception as exc:  # e.g. the control file cannot be written: shut down as usual
+            self.park_problem = f"{type(exc).__name__}: {exc}"
             return None
         return published
 

@@ -153,7 +153,11 @@ def build_summary(
         ],
         "node_busy_s": {name: s.get("busy_seconds") for name, s in stats.items()},
         "fsw": fsw_summary(run, stats),
-        "graph": {**getattr(run, "graph", {"sequence": 0, "fresh": True}), "parked": run_parked(run)},
+        "graph": {
+            **getattr(run, "graph", {"sequence": 0, "fresh": True}),
+            "parked": run_parked(run),
+            "park_problem": getattr(run, "park_problem", None),
+        },
         "ros_domain": domain,
         "bag": str(bag_dir),
         "params": str(Path(run.out) / "params.yaml"),

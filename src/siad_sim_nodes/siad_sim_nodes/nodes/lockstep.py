@@ -451,7 +451,7 @@ def run_nodes(node_factories, args=None) -> int:
                 resets.clear()
                 control = read_control()
                 if not control["params_file"] or control["sequence"] > sequence:
-                    if nodes and not stats_written:
+                    if nodes:  # the final counts: nothing is published after this
                         write_all_stats()
                     for node in nodes:
                         executor.remove_node(node)
