@@ -58,3 +58,18 @@ def recorded_messages(out: Path):
     for message in open_bag(Path(out) / "bag").messages():
         per_topic[message.topic].append((message.publish_time, bytes(message.data)))
     return {topic: sorted(values) for topic, values in per_topic.items()}
+
+
+def local_cluster(processes: bool, threads_per_worker: int):
+    """A dask.distributed LocalCluster of one worker on a tcp:// scheduler address (the test is
+    skipped without distributed); use it as a context manager."""
+    import pytest
+
+    distributed = pytest.importorskip("distributed")
+    return distributed.LocalCluster(
+        n_workers=1,
+        threads_per_worker=threads_per_worker,
+        processes=processes,
+        protocol="tcp",
+        dashboard_address=None,
+    )

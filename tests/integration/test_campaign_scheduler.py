@@ -16,7 +16,7 @@ import socket
 import threading
 
 import pytest
-from helpers import ROOT
+from helpers import ROOT, local_cluster
 
 from siad_sim_nodes import cli
 from siad_sim_nodes.campaign import load_scenario, run_campaign, simulate
@@ -30,10 +30,7 @@ RUNS = 4
 
 @pytest.fixture(scope="module")
 def cluster():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=2, processes=False, protocol="tcp", dashboard_address=None
-    ) as local:
+    with local_cluster(processes=False, threads_per_worker=2) as local:
         yield local
 
 

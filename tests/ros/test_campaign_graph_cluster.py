@@ -11,7 +11,7 @@ byte for byte.
 from __future__ import annotations
 
 import pytest
-from helpers import ROOT, run_cli
+from helpers import ROOT, local_cluster, run_cli
 
 SCENARIO = ROOT / "scenarios" / "nominal_iso_noise.yaml"
 RUNS = 2
@@ -21,10 +21,7 @@ pytestmark = pytest.mark.slow
 
 @pytest.fixture(scope="module")
 def cluster():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=True, protocol="tcp", dashboard_address=None
-    ) as local:
+    with local_cluster(processes=True, threads_per_worker=1) as local:
         yield local
 
 

@@ -725,13 +725,7 @@ class Run:
                     if session is not None:
                         session.graphs_started += 1
                     fsw_node = self.start_flight_software(env, lock.domain)
-                    write_atomic(
-                        params_file,
-                        yaml.safe_dump(
-                            node_parameters(self.spec, self.options, stats_dir, bag_dir, fsw_node),
-                            sort_keys=False,
-                        ),
-                    )
+                    self.write_params(params_file, stats_dir, bag_dir, fsw_node)
                     self.start(env, params_file)
                     if self.fsw_socket is not None:
                         self.fsw_socket.check(self.supervisor.spin, self.start_deadline, self._alive)
@@ -842,19 +836,18 @@ class Run:
                 raise _StartFault(f"reset: the recorder did not {what} in time (process 'recorder' hangs)")
             self.supervisor.spin(0.02)
 
+    def write_params(self, params_file: Path, stats_dir: Path, bag_dir: Path, fsw_node, sequence: int = 0):
+        """The run's ros__parameters file (node_parameters)."""
+        params = node_parameters(self.spec, self.options, stats_dir, bag_dir, fsw_node, sequence)
+        write_atomic(params_file, yaml.safe_dump(params, sort_keys=False))
+
     def reset(self, sequence: int, params_file: Path, stats_dir: Path, bag_dir: Path) -> None:
         """Fly this run on the parked graph: the recorder switches to this run's bag first (so
         it records the first READY), then every node process rebuilds its nodes from this run's
         params file, and the supervisor announces the run to a team's node and opens its gate."""
         session = self.session
         session.resets += 1
-        write_atomic(
-            params_file,
-            yaml.safe_dump(
-                node_parameters(self.spec, self.options, stats_dir, bag_dir, self.fsw_node, sequence),
-                sort_keys=False,
-            ),
-        )
+        self.write_params(params_file, stats_dir, bag_dir, self.fsw_node, sequence)
         session.write_control(sequence, str(params_file), str(bag_dir))
         self.signal([self.child("recorder")], signal.SIGHUP)
         self._recorder_at(str(bag_dir), "start the run's bag")

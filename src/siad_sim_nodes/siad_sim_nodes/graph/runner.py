@@ -44,63 +44,59 @@ def truth_by_step(bag):
     return {k: (mach[k], *pitch[k]) for k in mach if k in pitch}
 
 
-def fsw_records(bag) -> tuple[list, list, list]:
-    """(commands, state history, faults) of the flight software from a recording, for a team's
-    external node (which writes no stats file): every /deploy/command as Command.as_dict()
-    keys, the states of /deploy/status where they change (names from DeployLogicStatus.STATE_*,
-    'OTHER' for a plug-in's own), and each distinct non-empty status fault, in order."""
+def fsw_commands(bag) -> list:
+    """Every /deploy/command of a recording as Command.as_dict() keys, in step order: the
+    commands of a team's external node, which writes no stats file."""
     from rclpy.serialization import deserialize_message
-    from siad_msgs.msg import DeployCommand, DeployLogicStatus
+    from siad_msgs.msg import DeployCommand
 
     from ..fsw.ros import STATE_CODES
 
     names = {code: name for name, code in STATE_CODES.items()}
-    commands, history, faults = [], [], []
-    statuses = []
-    for message in as_bag(bag).messages([topics.DEPLOY_COMMAND, topics.DEPLOY_STATUS]):
-        if message.topic == topics.DEPLOY_COMMAND:
-            c = deserialize_message(bytes(message.data), DeployCommand)
-            commands.append(
-                {
-                    "command": "SIAD_DEPLOY"
-                    if c.command == DeployCommand.SIAD_DEPLOY
-                    else "PARACHUTE_DEPLOY",
-                    "reason": c.reason,
-                    "state": names.get(c.state, "OTHER"),
-                    "sensed_mach": c.sensed_mach,
-                    "sensed_alpha": c.sensed_alpha,
-                    "sensed_alpha_envelope": c.sensed_alpha_envelope,
-                    "sim_time": c.sim_time,
-                    "step": c.step,
-                }
-            )
-        else:
-            statuses.append(deserialize_message(bytes(message.data), DeployLogicStatus))
+    commands = []
+    for message in as_bag(bag).messages([topics.DEPLOY_COMMAND]):
+        c = deserialize_message(bytes(message.data), DeployCommand)
+        commands.append(
+            {
+                "command": "SIAD_DEPLOY" if c.command == DeployCommand.SIAD_DEPLOY else "PARACHUTE_DEPLOY",
+                "reason": c.reason,
+                "state": names.get(c.state, "OTHER"),
+                "sensed_mach": c.sensed_mach,
+                "sensed_alpha": c.sensed_alpha,
+                "sensed_alpha_envelope": c.sensed_alpha_envelope,
+                "sim_time": c.sim_time,
+                "step": c.step,
+            }
+        )
+    return sorted(commands, key=lambda c: c["step"])
+
+
+def status_records(bag) -> tuple[list, dict]:
+    """(state history, faults) of the flight software from the /deploy/status of a recording,
+    in one pass: the states where they change (names from DeployLogicStatus.STATE_*, 'OTHER'
+    for a plug-in's own) and {fault text, cut to fsw.protocol.MAX_REASON: the first step that
+    reports it}, in the order they first appear."""
+    from rclpy.serialization import deserialize_message
+    from siad_msgs.msg import DeployLogicStatus
+
+    from ..fsw.protocol import MAX_REASON
+    from ..fsw.ros import STATE_CODES
+
+    names = {code: name for name, code in STATE_CODES.items()}
+    statuses = [
+        deserialize_message(bytes(m.data), DeployLogicStatus)
+        for m in as_bag(bag).messages([topics.DEPLOY_STATUS])
+    ]
+    history: list = []
+    faults: dict = {}
     for status in sorted(statuses, key=lambda m: m.step):
         state = names.get(status.state, "OTHER")
         if not history or history[-1]["state"] != state:
             t = status.stamp.sec + status.stamp.nanosec * 1e-9
             history.append({"step": status.step, "time": t, "state": state})
-        if status.fault and status.fault not in faults:
-            faults.append(status.fault)
-    commands.sort(key=lambda c: c["step"])
-    return commands, history, faults
-
-
-def fault_first_steps(bag) -> dict:
-    """{fault text (cut to fsw.protocol.MAX_REASON): the first step whose /deploy/status reports it}."""
-    from rclpy.serialization import deserialize_message
-    from siad_msgs.msg import DeployLogicStatus
-
-    from ..fsw.protocol import MAX_REASON
-
-    first: dict = {}
-    for message in as_bag(bag).messages([topics.DEPLOY_STATUS]):
-        status = deserialize_message(bytes(message.data), DeployLogicStatus)
         if status.fault:
-            key = status.fault[:MAX_REASON]
-            first[key] = min(first.get(key, status.step), status.step)
-    return first
+            faults.setdefault(status.fault[:MAX_REASON], status.step)
+    return history, faults
 
 
 def faults_by_end(faults: list, first_steps: dict, end_step: int) -> list:
@@ -178,9 +174,9 @@ def run_campaign_case(
         if summary["status"] != "ok":
             return RunObservation(end_reason=f"error: {summary['fault']}", engine="ros-graph")
         bag = as_bag(out / "bag")
+        history, first_faults = status_records(bag)
         if spec.fsw.kind == "external":
-            commands, history, faults = fsw_records(bag)
-            stats = {"commands": commands, "history": history, "faults": faults}
+            stats = {"commands": fsw_commands(bag), "history": history, "faults": list(first_faults)}
         else:
             stats = json.loads((out / "stats" / "deploy_logic.json").read_text())
         truth = truth_by_step(bag)
@@ -204,7 +200,7 @@ def run_campaign_case(
             for r in summary["model_ranges"] or []
             if r["exceeded"] and r["first_time_s"] <= end_time + 1e-12
         ]
-        faults = faults_by_end(stats["faults"], fault_first_steps(bag), end_step)
+        faults = faults_by_end(stats["faults"], first_faults, end_step)
         observation = observation_from_records(
             stats["commands"],
             stats["history"],

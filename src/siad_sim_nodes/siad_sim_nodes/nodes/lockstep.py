@@ -450,7 +450,8 @@ def run_nodes(node_factories, args=None) -> int:
             if resets:
                 resets.clear()
                 control = read_control()
-                if not control["params_file"] or control["sequence"] > sequence:
+                rebuild = bool(control["params_file"]) and control["sequence"] > sequence
+                if rebuild or not control["params_file"]:
                     if nodes:  # the final counts: nothing is published after this
                         write_all_stats()
                     for node in nodes:
@@ -459,7 +460,7 @@ def run_nodes(node_factories, args=None) -> int:
                     nodes.clear()
                     requests.clear()  # phase 1 of the run before was for the run before
                     stats_written = False
-                if control["params_file"] and control["sequence"] > sequence:
+                if rebuild:
                     sequence = control["sequence"]
                     done = build(
                         executor,
@@ -470,7 +471,7 @@ def run_nodes(node_factories, args=None) -> int:
                 write_all_stats()
                 stats_written = True
             if done.done():
-                executor.spin_once(timeout_sec=0.05)
+                executor.spin_once(timeout_sec=SIGNAL_LATENCY_S)
             else:
                 executor.spin_until_future_complete(done, timeout_sec=SIGNAL_LATENCY_S)
             if done.done() and not stats_written:  # the clock finished: report at once

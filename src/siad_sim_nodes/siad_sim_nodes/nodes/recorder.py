@@ -78,7 +78,7 @@ from ..interface.layouts import stamp_ns
 from ..interface.messages import message_class
 from ..recording.metadata import qos_dict
 from ..recording.writer import BagWriter
-from .lockstep import qos_for
+from .lockstep import SIGNAL_LATENCY_S, qos_for
 
 STATUS_PERIOD_S = 0.1
 """Wall seconds between RecorderStatus messages."""
@@ -347,7 +347,7 @@ def main(args=None) -> int:
         executor = EventsExecutor()
         executor.add_node(node)
         while not stop.is_set() and node.failure is None:
-            executor.spin_once(timeout_sec=0.05)  # also how late a signal is seen
+            executor.spin_once(timeout_sec=SIGNAL_LATENCY_S)  # also how late a signal is seen
             if switches:
                 switches.clear()
                 try:
